@@ -1,0 +1,9 @@
+# The rgbdflow command line.
+find_package(CLI11 REQUIRED)
+add_executable(rgbdflow
+  rgbdflow/main.cpp
+  rgbdflow/graph_commands.cpp
+  rgbdflow/tool_commands.cpp)
+target_link_libraries(rgbdflow PRIVATE rgbdflow_core CLI11::CLI11 spdlog::spdlog fmt::fmt)
+rgbdflow_warnings(rgbdflow)
+install(TARGETS rgbdflow RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

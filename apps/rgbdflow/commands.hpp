@@ -1,0 +1,38 @@
+// The rgbdflow subcommands. Each registers itself on the CLI11 app and sets exit_code.
+#pragma once
+
+#include <rgbdflow/error.hpp>
+#include <rgbdflow/registry.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace rgbdflow::cli {
+
+inline constexpr const char* kVersion = "0.1.0";
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitBadInput = 2;
+inline constexpr int kExitRunFailed = 3;
+
+struct GlobalOptions {
+  std::vector<std::string> plugin_dirs;
+  bool verbose = false;
+  int exit_code = 0;
+};
+
+// Loads plugins from --plugin-dir, RGBDFLOW_PLUGIN_PATH and the built-in folder; logs every
+// rejected library with its reason.
+std::unique_ptr<Registry> make_registry(const GlobalOptions& g, bool warn_rejections = true);
+
+// Runs a command body, mapping InputError to exit 2 (one line per problem on stderr) and any
+// other exception to exit 3.
+int guarded(const std::function<int()>& body);
+
+void register_graph_commands(CLI::App& app, GlobalOptions& g);   // run, validate, plugins, dot
+void register_tool_commands(CLI::App& app, GlobalOptions& g);    // filter-replay, calibrate-depth, ...
+
+}  // namespace rgbdflow::cli

@@ -1,0 +1,244 @@
+// rgbdflow run | validate | plugins | dot
+#include "commands.hpp"
+
+#include <rgbdflow/executor.hpp>
+#include <rgbdflow/graph.hpp>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <unistd.h>
+
+namespace rgbdflow::cli {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_sigint(int) {
+  if (g_stop.exchange(true)) std::_Exit(130);  // a second Ctrl-C: leave at once
+}
+
+std::string human_duration(double s) {
+  const auto t = static_cast<long>(s + 0.5);
+  return t >= 3600 ? fmt::format("{}:{:02}:{:02}", t / 3600, t / 60 % 60, t % 60) : fmt::format("{}:{:02}", t / 60, t % 60);
+}
+
+std::string describe_param(const std::string& name, const json& s) {
+  std::string type = s.value("type", "any");
+  if (s.contains("enum")) {
+    std::vector<std::string> v;
+    for (const auto& e : s["enum"]) v.push_back(e.get<std::string>());
+    type = fmt::format("{}", fmt::join(v, "|"));
+  }
+  std::string range;
+  if (s.contains("minimum")) range += fmt::format(" >={}", s["minimum"].dump());
+  if (s.contains("exclusiveMinimum")) range += fmt::format(" >{}", s["exclusiveMinimum"].dump());
+  if (s.contains("maximum")) range += fmt::format(" <={}", s["maximum"].dump());
+  if (s.contains("exclusiveMaximum")) range += fmt::format(" <{}", s["exclusiveMaximum"].dump());
+  std::string def = s.contains("default") ? s["default"].dump() : "(required)";
+  if (def.size() > 40) def = def.substr(0, 37) + "...";
+  return fmt::format("    {:<22} {:<10} default {}{}\n{}", name, type, def, range,
+                     s.contains("description") ? fmt::format("      {}\n", s["description"].get<std::string>()) : "");
+}
+
+void print_stage(const Registry::Entry& e) {
+  const StageInfo& i = e.info;
+  std::string s = fmt::format("{}\n  {}\n  library: {}\n  {}{}\n", i.name, i.summary, e.origin,
+                              i.is_source() ? "source, " : "", i.is_stateful ? "stateful (ticks in order)" : "stateless (ticks in parallel)");
+  auto ports = [&](const char* title, const std::vector<PortSpec>& ps) {
+    if (ps.empty()) return;
+    s += fmt::format("  {}:\n", title);
+    for (const auto& p : ps)
+      s += fmt::format("    {:<22} {}{}{}{}\n", p.name, p.type, p.multiplicity == PortMultiplicity::kPerCamera ? " (per camera)" : "",
+                       p.optional && p.multiplicity == PortMultiplicity::kSingle ? " (optional)" : "",
+                       p.description.empty() ? "" : "  " + p.description);
+  };
+  ports("inputs", i.inputs);
+  ports("outputs", i.outputs);
+  const auto& props = i.params_schema["properties"];
+  if (!props.empty()) {
+    s += "  params:\n";
+    for (const auto& [k, v] : props.items()) s += describe_param(k, v);
+  }
+  std::cout << s << '\n';
+}
+
+struct RunArgs {
+  std::string graph;
+  std::vector<std::string> sets;
+  std::uint64_t frames = 0;
+  std::string out = "out";
+  std::string trace;
+  std::string stats;
+  bool realtime = false;
+  std::size_t in_flight = 0;
+  bool quiet = false;
+};
+
+int run_command(const GlobalOptions& g, const RunArgs& a) {
+  auto registry = make_registry(g);
+  Graph graph = load_graph(a.graph, a.sets, *registry);
+  RunOptions opt;
+  opt.max_ticks = a.frames;
+  opt.output_dir = a.out;
+  if (!a.trace.empty()) opt.trace_file = fs::path(a.trace);
+  opt.realtime = a.realtime;
+  opt.in_flight = a.in_flight;
+  opt.stop = &g_stop;
+  const bool tty = isatty(STDERR_FILENO) && !a.quiet;
+  if (tty) {
+    opt.progress = [](std::uint64_t done, std::optional<std::uint64_t> total, double secs) {
+      const double rate = secs > 0 ? static_cast<double>(done) / secs : 0.0;
+      std::string line = fmt::format("\r  tick {}", done);
+      if (total) line += fmt::format("/{} ({:.0f}%)", *total, *total ? 100.0 * static_cast<double>(done) / static_cast<double>(*total) : 0.0);
+      line += fmt::format("  {:.1f} ticks/s", rate);
+      if (total && rate > 0 && done < *total) line += fmt::format("  ETA {}", human_duration(static_cast<double>(*total - done) / rate));
+      std::fprintf(stderr, "%s\033[K", line.c_str());
+      std::fflush(stderr);
+    };
+  }
+  Executor exec(graph, *registry, opt);
+  g_stop = false;
+  auto previous = std::signal(SIGINT, on_sigint);
+  RunResult r = exec.run();
+  std::signal(SIGINT, previous);
+  if (tty) std::fprintf(stderr, "\r\033[K");
+  const fs::path stats_file = a.stats.empty() ? fs::path(a.out) / "stats.json" : fs::path(a.stats);
+  {
+    std::ofstream out(stats_file);
+    out << r.to_json().dump(2) << '\n';
+  }
+  if (!a.quiet) std::cerr << r.table();
+  if (r.failed) {
+    std::cerr << "error: " << r.error << "\n(outputs written so far are in " << a.out << ")\n";
+    return kExitRunFailed;
+  }
+  if (r.stopped) std::cerr << fmt::format("stopped after {} ticks; outputs are complete up to there\n", r.ticks);
+  return kExitOk;
+}
+
+}  // namespace
+
+void register_graph_commands(CLI::App& app, GlobalOptions& g) {
+  // run ---------------------------------------------------------------------------------------
+  auto ra = std::make_shared<RunArgs>();
+  auto* run = app.add_subcommand("run", "Run a graph");
+  run->add_option("graph", ra->graph, "Graph file (JSON)")->required()->check(CLI::ExistingFile);
+  run->add_option("--set", ra->sets, "Override: node.param=value or node.stage=name (repeatable; node may be a "
+                                     "template id like rf_${camera} or an expanded id like rf_k2)")
+      ->type_name("K=V");
+  run->add_option("--frames", ra->frames, "Number of ticks (default: the graph's \"frames\", else until the sources end)");
+  run->add_option("--out", ra->out, "Output folder for results, plots and stats.json")->capture_default_str();
+  run->add_option("--trace", ra->trace, "Write a Chrome trace (chrome://tracing, Perfetto) of every stage call")->type_name("FILE");
+  run->add_option("--stats", ra->stats, "Where to write per-node statistics (default OUT/stats.json)")->type_name("FILE");
+  run->add_option("--in-flight", ra->in_flight, "Ticks in the graph at once (default: the graph's in_flight)");
+  run->add_flag("--realtime", ra->realtime, "Sources keep their frame rate instead of running as fast as possible");
+  run->add_flag("-q,--quiet", ra->quiet, "No progress line and no statistics table");
+  run->callback([&g, ra] { g.exit_code = guarded([&] { return run_command(g, *ra); }); });
+
+  // validate ----------------------------------------------------------------------------------
+  auto va = std::make_shared<RunArgs>();
+  auto* validate = app.add_subcommand("validate", "Check a graph (stages, parameters, ports, types, files) without running it");
+  validate->add_option("graph", va->graph, "Graph file (JSON)")->required();
+  validate->add_option("--set", va->sets, "Override as for run")->type_name("K=V");
+  validate->callback([&g, va] {
+    g.exit_code = guarded([&] {
+      auto registry = make_registry(g);
+      Graph graph = load_graph(va->graph, va->sets, *registry);
+      std::cout << fmt::format("{}: ok ({} nodes, {} edges, {} cameras)\n", graph.doc.label, graph.nodes.size(), graph.edges.size(),
+                               graph.rig->cameras.size());
+      return kExitOk;
+    });
+  });
+
+  // plugins -----------------------------------------------------------------------------------
+  auto json_flag = std::make_shared<bool>(false);
+  auto filter = std::make_shared<std::string>();
+  auto* plugins = app.add_subcommand("plugins", "List every stage with its ports, types and parameters (like gst-inspect)");
+  plugins->add_flag("--json", *json_flag, "Machine-readable output");
+  plugins->add_option("stage", *filter, "Show only stages whose name contains this text");
+  plugins->callback([&g, json_flag, filter] {
+    g.exit_code = guarded([&] {
+      auto registry = make_registry(g, !*json_flag);
+      json all = json::array();
+      for (const auto& name : registry->names()) {
+        if (!filter->empty() && name.find(*filter) == std::string::npos) continue;
+        const auto* e = registry->find(name);
+        if (*json_flag) {
+          json j = e->info.to_json();
+          j["library"] = e->origin;
+          all.push_back(j);
+        } else {
+          print_stage(*e);
+        }
+      }
+      if (*json_flag) {
+        json rejected = json::array();
+        for (const auto& r : registry->rejections()) rejected.push_back({{"library", r.library.string()}, {"reason", r.reason}});
+        std::cout << json{{"stages", all}, {"rejected", rejected}}.dump(2) << '\n';
+      }
+      return kExitOk;
+    });
+  });
+
+  // dot ---------------------------------------------------------------------------------------
+  auto da = std::make_shared<RunArgs>();
+  auto* dot = app.add_subcommand("dot", "Print the expanded graph as Graphviz DOT (pipe into 'dot -Tpng')");
+  dot->add_option("graph", da->graph, "Graph file (JSON)")->required();
+  dot->add_option("--set", da->sets, "Override as for run")->type_name("K=V");
+  dot->add_option("--stats", da->stats, "Annotate nodes with the statistics of a run (its stats.json)")->type_name("FILE");
+  dot->callback([&g, da] {
+    g.exit_code = guarded([&] {
+      auto registry = make_registry(g);
+      Graph graph = load_graph(da->graph, da->sets, *registry);
+      json stats;
+      if (!da->stats.empty()) {
+        std::ifstream in(da->stats);
+        if (!in) throw InputError(da->stats, "", "cannot read the statistics file");
+        stats = json::parse(in, nullptr, false);
+        if (stats.is_discarded()) throw InputError(da->stats, "", "not a JSON statistics file");
+      }
+      std::cout << to_dot(graph, da->stats.empty() ? nullptr : &stats);
+      return kExitOk;
+    });
+  });
+}
+
+std::unique_ptr<Registry> make_registry(const GlobalOptions& g, bool warn_rejections) {
+  auto r = std::make_unique<Registry>();
+  for (const auto& d : g.plugin_dirs) {
+    if (!fs::is_directory(d)) throw InputError("command line", "--plugin-dir " + d, "not a folder");
+    r->load_directory(d);
+  }
+  for (const auto& d : Registry::default_search_path()) r->load_directory(d);
+  if (warn_rejections)
+    for (const auto& rej : r->rejections()) spdlog::warn("plugin library {} rejected: {}", rej.library.string(), rej.reason);
+  if (r->names().empty()) {
+    std::vector<std::string> dirs;
+    for (const auto& d : Registry::default_search_path()) dirs.push_back(d.string());
+    spdlog::warn("no stages found: no plugin library in {} (use --plugin-dir or RGBDFLOW_PLUGIN_PATH)", fmt::join(dirs, ", "));
+  }
+  return r;
+}
+
+int guarded(const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    for (const auto& p : e.problems()) std::cerr << p.to_string() << '\n';
+    if (e.problems().size() > 1) std::cerr << fmt::format("{} problems\n", e.problems().size());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << '\n';
+    return kExitRunFailed;
+  }
+}
+
+}  // namespace rgbdflow::cli

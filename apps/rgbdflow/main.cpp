@@ -1,0 +1,39 @@
+// rgbdflow: the command line. Subcommands: run, validate, plugins, dot, and the tools registered
+// in tools.hpp (filter-replay, calibrate-depth, ablate, ...).
+//
+// Exit codes: 0 ok, 2 bad input (graph, parameters, files), 3 a run failed.
+#include "commands.hpp"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+int main(int argc, char** argv) {
+  using namespace rgbdflow::cli;
+  CLI::App app{"rgbdflow: real-time multi-camera RGB-D robot tracking as a dataflow graph.\n"
+               "Graphs are JSON files (docs/graph-format.md); stages come from plugin libraries."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("rgbdflow ") + kVersion);
+  GlobalOptions global;
+  app.add_option("--plugin-dir", global.plugin_dirs,
+                 "Extra folder of plugin libraries (repeatable; searched before RGBDFLOW_PLUGIN_PATH and the "
+                 "built-in plugin folder)")
+      ->type_name("DIR");
+  app.add_flag("-v,--verbose", global.verbose, "More log output (debug level)");
+
+  register_graph_commands(app, global);
+  register_tool_commands(app, global);
+  app.parse_complete_callback([&] {
+    spdlog::set_pattern("%^%l%$: %v");
+    spdlog::set_level(global.verbose ? spdlog::level::debug : spdlog::level::warn);
+  });
+
+  try {
+    app.parse(argc, argv);  // runs the chosen subcommand's callback, which sets exit_code
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitBadInput;
+  }
+  return global.exit_code;
+}

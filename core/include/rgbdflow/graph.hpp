@@ -1,0 +1,120 @@
+// rgbdflow/graph.hpp: graph files (docs/graph-format.md), their expansion and validation.
+//
+// A graph file names its nodes (id, stage, params), its edges and the rig it runs on. Nodes and
+// edges under "per_camera" are written once and instantiated for each camera of the rig, with
+// ${camera} (the camera id) and ${camera_index} substituted in ids, edge ends and string
+// parameters. A graph may "extends" another and override parts of it; "--set node.param=value"
+// and "--set node.stage=name" override on the command line.
+//
+// load_graph() checks everything before anything runs and reports every problem at once
+// (InputError): JSON syntax (file:line:column), unknown fields, unknown stages (with the nearest
+// known name), parameter errors (JSON pointer, value, violated rule, stage and node), unknown
+// nodes and ports, type mismatches between the two ends of an edge, inputs connected twice,
+// required inputs left unconnected, cycles, duplicate node ids and missing files.
+#pragma once
+
+#include <rgbdflow/export.hpp>
+#include <rgbdflow/registry.hpp>
+#include <rgbdflow/rig.hpp>
+#include <rgbdflow/stage.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rgbdflow {
+
+// Where something was written: the file (as the user named it) and the JSON pointer in it.
+struct Origin {
+  std::string file;
+  std::string pointer;
+};
+
+struct NodeSpec {
+  std::string id;                 // may contain ${camera} (per-camera nodes must)
+  std::string stage;
+  nlohmann::json params = nlohmann::json::object();
+  std::string on_error = "cancel";  // or "drop_tick"
+  bool per_camera = false;
+  Origin origin;                  // the node object that defined it
+  Origin stage_origin;            // where its stage was last set
+  std::map<std::string, Origin> param_origins;  // per top-level parameter
+};
+
+struct EdgeSpec {
+  std::string from, to;           // "node.port" or "node.port[camera]"
+  bool per_camera = false;
+  Origin origin;
+};
+
+// A graph file after "extends" is resolved (nothing expanded or validated against stages yet).
+struct GraphDocument {
+  std::filesystem::path file;     // absolute
+  std::string label;              // as the user named it, for messages
+  std::string description;
+  std::optional<std::filesystem::path> rig;  // absolute
+  Origin rig_origin;
+  std::optional<std::uint64_t> frames;       // default tick count
+  std::size_t in_flight = 4;                 // ticks in the graph at once
+  std::vector<NodeSpec> nodes;
+  std::vector<EdgeSpec> edges;
+  std::vector<std::pair<std::string, nlohmann::json>> sets;  // "node.key" = value, in order
+  std::vector<Origin> set_origins;
+};
+
+// One node of the expanded graph.
+struct GraphNode {
+  std::string id;                 // expanded
+  std::string template_id;        // as written (with ${camera})
+  std::string stage;
+  const StageInfo* info = nullptr;
+  nlohmann::json params;          // validated, defaults filled, input paths absolute
+  int camera = -1;
+  std::string on_error = "cancel";
+  Origin origin;
+  StageIO::Layout layout;
+  std::filesystem::path graph_dir;  // folder of the file that defined the node
+};
+
+struct GraphEdge {
+  std::size_t from_node = 0, from_slot = 0;
+  std::size_t to_node = 0, to_slot = 0;
+  std::string from_label, to_label;  // "sim.frames[k0]"
+};
+
+struct RGBDFLOW_API Graph {
+  GraphDocument doc;
+  std::shared_ptr<const Rig> rig;   // never null
+  std::vector<GraphNode> nodes;     // in topological order (sources first)
+  std::vector<GraphEdge> edges;
+
+  int find(const std::string& id) const;  // node index or -1
+};
+
+// Reads a graph file and everything it extends. Throws InputError.
+RGBDFLOW_API GraphDocument load_graph_document(const std::filesystem::path& file);
+// Adds command-line overrides ("node.param=value", "node.stage=name"); values are JSON when they
+// parse as JSON, else strings.
+RGBDFLOW_API void add_overrides(GraphDocument& doc, const std::vector<std::string>& sets);
+// Expands and validates a document against the registry. Throws InputError listing every problem.
+RGBDFLOW_API Graph build_graph(GraphDocument doc, const Registry& registry);
+// load_graph_document + add_overrides + build_graph.
+RGBDFLOW_API Graph load_graph(const std::filesystem::path& file, const std::vector<std::string>& sets,
+                              const Registry& registry);
+
+// Validates one node's parameters against its stage's schema (used by build_graph and the stage
+// test runner). Returns the parameters with defaults filled in; appends problems.
+RGBDFLOW_API nlohmann::json validate_params(const StageInfo& info, const nlohmann::json& params,
+                                            const std::string& node_id,
+                                            const std::map<std::string, Origin>& param_origins,
+                                            const Origin& node_origin, std::vector<Problem>& problems);
+
+// Graphviz DOT of the expanded graph; with `stats` (executor JSON), nodes show count and p50.
+RGBDFLOW_API std::string to_dot(const Graph& g, const nlohmann::json* stats = nullptr);
+
+}  // namespace rgbdflow

@@ -1,0 +1,219 @@
+#include "json_util.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+namespace rgbdflow::detail {
+
+using nlohmann::json;
+
+std::pair<std::size_t, std::size_t> line_column(const std::string& text, std::size_t offset) {
+  std::size_t line = 1, col = 1;
+  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+  }
+  return {line, col};
+}
+
+json read_json_file(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file.string(), "", "cannot read the file (does it exist?)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    // nlohmann reports the byte just past the offending token; point at the token itself.
+    const std::size_t at = e.byte > 0 ? e.byte - 1 : 0;
+    const auto [line, col] = line_column(text, at);
+    std::string what = e.what();
+    // "[json.exception.parse_error.101] parse error at line 3, column 5: syntax error while
+    // parsing object - ..." -> keep the part after the location.
+    if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
+    if (what.starts_with("syntax error while parsing ")) what = what.substr(std::string("syntax error while parsing ").size());
+    throw InputError(fmt::format("{}:{}:{}", file.string(), line, col), "", "JSON syntax error: " + what);
+  }
+}
+
+std::string short_dump(const json& v) {
+  std::string s = v.dump();
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  return s;
+}
+
+JsonFields::JsonFields(const json& j, std::string file, std::string pointer, std::vector<Problem>& problems)
+    : j_(j), file_(std::move(file)), pointer_(std::move(pointer)), problems_(&problems) {
+  if (!j_.is_object()) {
+    problem("", "expected an object, got " + short_dump(j_));
+  }
+}
+
+bool JsonFields::has(const std::string& key) const { return j_.is_object() && j_.contains(key); }
+
+void JsonFields::problem(const std::string& sub, const std::string& message) {
+  ok_ = false;
+  problems_->push_back({file_, pointer_ + sub, message});
+}
+
+const json* JsonFields::get(const std::string& key, bool required) {
+  if (!j_.is_object()) return nullptr;
+  auto it = j_.find(key);
+  if (it == j_.end()) {
+    if (required) problem("", fmt::format("missing required field '{}'", key));
+    return nullptr;
+  }
+  return &*it;
+}
+
+std::string JsonFields::string(const std::string& key) {
+  const json* v = get(key, true);
+  if (!v) return {};
+  if (!v->is_string()) {
+    problem("/" + key, "expected a string, got " + short_dump(*v));
+    return {};
+  }
+  return v->get<std::string>();
+}
+std::string JsonFields::string(const std::string& key, const std::string& def) {
+  return has(key) ? string(key) : def;
+}
+double JsonFields::number(const std::string& key) {
+  const json* v = get(key, true);
+  if (!v) return 0.0;
+  if (!v->is_number()) {
+    problem("/" + key, "expected a number, got " + short_dump(*v));
+    return 0.0;
+  }
+  return v->get<double>();
+}
+double JsonFields::number(const std::string& key, double def) { return has(key) ? number(key) : def; }
+double JsonFields::positive(const std::string& key) {
+  const double x = number(key);
+  if (has(key) && j_[key].is_number() && !(x > 0)) problem("/" + key, fmt::format("= {}. Expected a number > 0", x));
+  return x;
+}
+double JsonFields::positive(const std::string& key, double def) { return has(key) ? positive(key) : def; }
+double JsonFields::non_negative(const std::string& key, double def) {
+  if (!has(key)) return def;
+  const double x = number(key);
+  if (j_[key].is_number() && !(x >= 0)) problem("/" + key, fmt::format("= {}. Expected a number >= 0", x));
+  return x;
+}
+double JsonFields::number_in(const std::string& key, double def, double lo, double hi) {
+  if (!has(key)) return def;
+  const double x = number(key);
+  if (j_[key].is_number() && !(x >= lo && x <= hi))
+    problem("/" + key, fmt::format("= {}. Expected a number in [{}, {}]", x, lo, hi));
+  return x;
+}
+long long JsonFields::integer(const std::string& key, long long def, long long lo, long long hi) {
+  const json* v = get(key, false);
+  if (!v) return def;
+  if (!v->is_number_integer()) {
+    problem("/" + key, "expected an integer, got " + short_dump(*v));
+    return def;
+  }
+  const auto x = v->get<long long>();
+  if (x < lo || x > hi) problem("/" + key, fmt::format("= {}. Expected an integer in [{}, {}]", x, lo, hi));
+  return x;
+}
+bool JsonFields::boolean(const std::string& key, bool def) {
+  const json* v = get(key, false);
+  if (!v) return def;
+  if (!v->is_boolean()) {
+    problem("/" + key, "expected true or false, got " + short_dump(*v));
+    return def;
+  }
+  return v->get<bool>();
+}
+std::vector<double> JsonFields::numbers(const std::string& key, std::vector<double> def) {
+  const json* v = get(key, false);
+  if (!v) return def;
+  if (!v->is_array() || !std::all_of(v->begin(), v->end(), [](const json& x) { return x.is_number(); })) {
+    problem("/" + key, "expected an array of numbers, got " + short_dump(*v));
+    return def;
+  }
+  return v->get<std::vector<double>>();
+}
+Eigen::Vector3d JsonFields::vector3(const std::string& key) {
+  const json* v = get(key, true);
+  if (!v) return Eigen::Vector3d::Zero();
+  if (!v->is_array() || v->size() != 3 || !std::all_of(v->begin(), v->end(), [](const json& x) { return x.is_number(); })) {
+    problem("/" + key, "expected an array of 3 numbers, got " + short_dump(*v));
+    return Eigen::Vector3d::Zero();
+  }
+  return {(*v)[0].get<double>(), (*v)[1].get<double>(), (*v)[2].get<double>()};
+}
+Eigen::Matrix3d JsonFields::matrix3(const std::string& key) {
+  const json* v = get(key, true);
+  if (!v) return Eigen::Matrix3d::Identity();
+  bool good = v->is_array() && v->size() == 3;
+  for (std::size_t r = 0; good && r < 3; ++r) {
+    const json& row = (*v)[r];
+    good = row.is_array() && row.size() == 3 &&
+           std::all_of(row.begin(), row.end(), [](const json& x) { return x.is_number(); });
+  }
+  if (!good) {
+    problem("/" + key, "expected a 3x3 matrix (3 rows of 3 numbers), got " + short_dump(*v));
+    return Eigen::Matrix3d::Identity();
+  }
+  Eigen::Matrix3d m;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m(r, c) = (*v)[r][c].get<double>();
+  return m;
+}
+JsonFields JsonFields::object(const std::string& key) {
+  static const json kEmpty = json::object();
+  const json* v = get(key, true);
+  if (!v) return JsonFields(kEmpty, file_, pointer(key), *problems_);
+  return JsonFields(*v, file_, pointer(key), *problems_);
+}
+const json* JsonFields::array(const std::string& key) {
+  const json* v = get(key, true);
+  if (!v) return nullptr;
+  if (!v->is_array()) {
+    problem("/" + key, "expected an array, got " + short_dump(*v));
+    return nullptr;
+  }
+  return v;
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string nearest_name(const std::string& name, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const auto& c : candidates) {
+    std::size_t d = edit_distance(name, c);
+    // A prefix/suffix relation ("robust_hinfinity" vs "robust_hinf") counts as close.
+    if (c.find(name) != std::string::npos || name.find(c) != std::string::npos)
+      d = std::min(d, std::max(name.size(), c.size()) - std::min(name.size(), c.size()));
+    if (d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  const std::size_t limit = std::max<std::size_t>(3, name.size() / 2);
+  return best_d <= limit ? best : std::string{};
+}
+
+}  // namespace rgbdflow::detail

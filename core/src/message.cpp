@@ -1,0 +1,259 @@
+#include <rgbdflow/messages.hpp>
+
+#include <map>
+#include <mutex>
+#include <stdexcept>
+
+namespace rgbdflow {
+
+Message::~Message() = default;
+
+// ---------------------------------------------------------------------------------------------
+// Archive primitives.
+
+void BinaryWriter::put(const cv::Mat& m) {
+  put<std::int32_t>(m.rows);
+  put<std::int32_t>(m.cols);
+  put<std::int32_t>(m.empty() ? -1 : m.type());
+  if (m.empty()) return;
+  const std::size_t row_bytes = m.cols * m.elemSize();
+  for (int r = 0; r < m.rows; ++r) {
+    const auto* p = m.ptr<std::uint8_t>(r);
+    bytes_.insert(bytes_.end(), p, p + row_bytes);
+  }
+}
+
+std::string BinaryReader::get_string() {
+  const auto n = get<std::uint32_t>();
+  need(n);
+  std::string s(reinterpret_cast<const char*>(data_ + pos_), n);
+  pos_ += n;
+  return s;
+}
+
+cv::Mat BinaryReader::get_mat() {
+  const auto rows = get<std::int32_t>();
+  const auto cols = get<std::int32_t>();
+  const auto type = get<std::int32_t>();
+  if (type < 0) return {};
+  if (rows < 0 || cols < 0 || rows > 1 << 16 || cols > 1 << 16) throw std::runtime_error("bad image size");
+  cv::Mat m(rows, cols, type);
+  const std::size_t n = m.total() * m.elemSize();
+  need(n);
+  std::memcpy(m.data, data_ + pos_, n);
+  pos_ += n;
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Type registry.
+
+namespace {
+struct TypeTable {
+  std::mutex mutex;
+  std::map<std::string, PayloadReader, std::less<>> readers;
+};
+TypeTable& types() {
+  static TypeTable table;
+  return table;
+}
+
+template <typename T>
+bool register_core_type() {
+  register_message_type(T::kTypeName, &T::read_payload);
+  return true;
+}
+
+[[maybe_unused]] const bool kCoreTypesRegistered =
+    register_core_type<GroundTruth>() && register_core_type<RgbdFrame>() &&
+    register_core_type<DepthFrame>() && register_core_type<PoseMeasurement>() &&
+    register_core_type<TrackEstimate>() && register_core_type<FusedEstimate>();
+
+void put_truth(BinaryWriter& w, const std::shared_ptr<const GroundTruth>& t) {
+  w.put<std::uint8_t>(t ? 1 : 0);
+  if (t) t->write_payload(w);
+}
+std::shared_ptr<const GroundTruth> get_truth(BinaryReader& r) {
+  if (r.get<std::uint8_t>() == 0) return nullptr;
+  return std::static_pointer_cast<const GroundTruth>(GroundTruth::read_payload(r));
+}
+void put_vec3(BinaryWriter& w, const Eigen::Vector3d& v) { w.put_matrix(v); }
+Eigen::Vector3d get_vec3(BinaryReader& r) { return r.get_matrix<Eigen::Vector3d>(); }
+}  // namespace
+
+void register_message_type(std::string type_name, PayloadReader reader) {
+  auto& t = types();
+  std::lock_guard lock(t.mutex);
+  t.readers[std::move(type_name)] = std::move(reader);
+}
+
+void write_message(const Message& m, BinaryWriter& w) {
+  w.put(std::string(m.type_name()));
+  w.put<std::uint64_t>(m.tick);
+  w.put<double>(m.stamp);
+  w.put<std::int32_t>(m.camera);
+  m.write_payload(w);
+}
+
+MessagePtr read_message(BinaryReader& r) {
+  const std::string type = r.get_string();
+  const auto tick = r.get<std::uint64_t>();
+  const auto stamp = r.get<double>();
+  const auto camera = r.get<std::int32_t>();
+  PayloadReader reader;
+  {
+    auto& t = types();
+    std::lock_guard lock(t.mutex);
+    auto it = t.readers.find(type);
+    if (it == t.readers.end()) throw std::runtime_error("unknown message type '" + type + "'");
+    reader = it->second;
+  }
+  auto m = reader(r);
+  m->tick = tick;
+  m->stamp = stamp;
+  m->camera = camera;
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Payloads of the core types.
+
+void GroundTruth::write_payload(BinaryWriter& w) const {
+  w.put<std::uint8_t>(valid);
+  put_vec3(w, position);
+  put_vec3(w, velocity);
+  w.put_matrix(orientation.coeffs());
+  w.put<double>(yaw);
+  for (const auto& m : markers) put_vec3(w, m);
+}
+std::shared_ptr<Message> GroundTruth::read_payload(BinaryReader& r) {
+  auto g = std::make_shared<GroundTruth>();
+  g->valid = r.get<std::uint8_t>() != 0;
+  g->position = get_vec3(r);
+  g->velocity = get_vec3(r);
+  g->orientation.coeffs() = r.get_matrix<Eigen::Vector4d>();
+  g->yaw = r.get<double>();
+  for (auto& m : g->markers) m = get_vec3(r);
+  return g;
+}
+
+void RgbdFrame::write_payload(BinaryWriter& w) const {
+  w.put<std::uint8_t>(delivered);
+  w.put<std::uint8_t>(static_cast<std::uint8_t>(depth_kind));
+  w.put<double>(depth_scale);
+  w.put<std::uint8_t>(registered);
+  w.put(depth);
+  w.put(bgr);
+  put_truth(w, truth);
+}
+std::shared_ptr<Message> RgbdFrame::read_payload(BinaryReader& r) {
+  auto f = std::make_shared<RgbdFrame>();
+  f->delivered = r.get<std::uint8_t>() != 0;
+  f->depth_kind = static_cast<DepthKind>(r.get<std::uint8_t>());
+  f->depth_scale = r.get<double>();
+  f->registered = r.get<std::uint8_t>() != 0;
+  f->depth = r.get_mat();
+  f->bgr = r.get_mat();
+  f->truth = get_truth(r);
+  return f;
+}
+
+void DepthFrame::write_payload(BinaryWriter& w) const {
+  w.put<std::uint8_t>(valid);
+  w.put(depth);
+  w.put(xyz);
+  w.put(bgr);
+  put_truth(w, truth);
+}
+std::shared_ptr<Message> DepthFrame::read_payload(BinaryReader& r) {
+  auto f = std::make_shared<DepthFrame>();
+  f->valid = r.get<std::uint8_t>() != 0;
+  f->depth = r.get_mat();
+  f->xyz = r.get_mat();
+  f->bgr = r.get_mat();
+  f->truth = get_truth(r);
+  return f;
+}
+
+void PoseMeasurement::write_payload(BinaryWriter& w) const {
+  w.put<std::uint8_t>(valid);
+  put_vec3(w, position);
+  w.put_matrix(rotation);
+  w.put<std::uint32_t>(static_cast<std::uint32_t>(markers.size()));
+  for (const auto& m : markers) {
+    w.put<std::uint8_t>(m.valid);
+    w.put_matrix(m.centroid);
+    w.put<double>(m.area);
+    put_vec3(w, m.point);
+  }
+  put_truth(w, truth);
+}
+std::shared_ptr<Message> PoseMeasurement::read_payload(BinaryReader& r) {
+  auto p = std::make_shared<PoseMeasurement>();
+  p->valid = r.get<std::uint8_t>() != 0;
+  p->position = get_vec3(r);
+  p->rotation = r.get_matrix<Eigen::Matrix3d>();
+  const auto n = r.get<std::uint32_t>();
+  if (n > 1024) throw std::runtime_error("bad marker count");
+  p->markers.resize(n);
+  for (auto& m : p->markers) {
+    m.valid = r.get<std::uint8_t>() != 0;
+    m.centroid = r.get_matrix<Eigen::Vector2d>();
+    m.area = r.get<double>();
+    m.point = get_vec3(r);
+  }
+  p->truth = get_truth(r);
+  return p;
+}
+
+void TrackEstimate::write_payload(BinaryWriter& w) const {
+  w.put<std::uint8_t>(valid);
+  w.put<std::uint8_t>(measured);
+  w.put_matrix(x);
+  w.put_matrix(P);
+  put_vec3(w, measurement);
+  w.put_matrix(rotation);
+  w.put<double>(distance);
+  w.put_matrix(K);
+  put_truth(w, truth);
+}
+std::shared_ptr<Message> TrackEstimate::read_payload(BinaryReader& r) {
+  auto e = std::make_shared<TrackEstimate>();
+  e->valid = r.get<std::uint8_t>() != 0;
+  e->measured = r.get<std::uint8_t>() != 0;
+  e->x = r.get_matrix<Vector6d>();
+  e->P = r.get_matrix<Matrix6d>();
+  e->measurement = get_vec3(r);
+  e->rotation = r.get_matrix<Eigen::Matrix3d>();
+  e->distance = r.get<double>();
+  e->K = r.get_matrix<Eigen::Matrix3d>();
+  e->truth = get_truth(r);
+  return e;
+}
+
+void FusedEstimate::write_payload(BinaryWriter& w) const {
+  w.put<std::uint8_t>(valid);
+  put_vec3(w, position);
+  w.put_matrix(P);
+  w.put_matrix(orientation.coeffs());
+  w.put<std::uint32_t>(static_cast<std::uint32_t>(weights.size()));
+  for (double x : weights) w.put<double>(x);
+  w.put<std::int32_t>(cameras_used);
+  put_truth(w, truth);
+}
+std::shared_ptr<Message> FusedEstimate::read_payload(BinaryReader& r) {
+  auto f = std::make_shared<FusedEstimate>();
+  f->valid = r.get<std::uint8_t>() != 0;
+  f->position = get_vec3(r);
+  f->P = r.get_matrix<Eigen::Matrix3d>();
+  f->orientation.coeffs() = r.get_matrix<Eigen::Vector4d>();
+  const auto n = r.get<std::uint32_t>();
+  if (n > 1024) throw std::runtime_error("bad weight count");
+  f->weights.resize(n);
+  for (auto& x : f->weights) x = r.get<double>();
+  f->cameras_used = r.get<std::int32_t>();
+  f->truth = get_truth(r);
+  return f;
+}
+
+}  // namespace rgbdflow

@@ -1,0 +1,162 @@
+#include <rgbdflow/error.hpp>
+#include <rgbdflow/rig.hpp>
+
+#include "json_util.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+
+namespace rgbdflow {
+
+using nlohmann::json;
+
+int Rig::index_of(const std::string& camera_id) const {
+  for (std::size_t i = 0; i < cameras.size(); ++i)
+    if (cameras[i].id == camera_id) return static_cast<int>(i);
+  return -1;
+}
+
+Eigen::Matrix3d matrix3_from_json(const json& j) {
+  Eigen::Matrix3d m;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m(r, c) = j.at(r).at(c).get<double>();
+  return m;
+}
+
+json to_json(const Eigen::Matrix3d& m) {
+  json a = json::array();
+  for (int r = 0; r < 3; ++r) a.push_back({m(r, 0), m(r, 1), m(r, 2)});
+  return a;
+}
+
+json to_json(const RigidTransform& t) {
+  return {{"R", to_json(t.R)}, {"T", {t.T.x(), t.T.y(), t.T.z()}}};
+}
+
+namespace {
+
+using detail::JsonFields;
+
+Intrinsics read_intrinsics(JsonFields f) {
+  Intrinsics k;
+  k.width = f.integer("width", 640, 1, 1 << 14);
+  k.height = f.integer("height", 480, 1, 1 << 14);
+  k.fx = f.positive("fx");
+  k.fy = f.positive("fy");
+  k.cx = f.number("cx");
+  k.cy = f.number("cy");
+  return k;
+}
+
+// A rigid transform: {"R": 3x3, "T": [3]} or {"position": [3], "look_at": [3], "up": [3]}.
+RigidTransform read_transform(JsonFields f) {
+  RigidTransform t;
+  if (!f.ok()) return t;
+  if (f.has("position") || f.has("look_at")) {
+    const Eigen::Vector3d eye = f.vector3("position");
+    const Eigen::Vector3d target = f.vector3("look_at");
+    const Eigen::Vector3d up = f.has("up") ? f.vector3("up") : Eigen::Vector3d(0, 0, 1);
+    const Eigen::Vector3d forward = (target - eye).normalized();
+    const Eigen::Vector3d right = forward.cross(up);
+    if (!forward.allFinite() || right.norm() < 1e-9) {
+      f.problem("", "look_at must differ from position and not be along 'up'");
+      return t;
+    }
+    t.R.col(0) = right.normalized();
+    t.R.col(1) = forward.cross(t.R.col(0));
+    t.R.col(2) = forward;
+    t.T = eye;
+    return t;
+  }
+  t.R = f.matrix3("R");
+  t.T = f.vector3("T");
+  if (f.ok() && (t.R * t.R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4)
+    f.problem("/R", "is not a rotation matrix (R R^T != I)");
+  if (f.ok() && t.R.determinant() < 0) f.problem("/R", "is a reflection (det R < 0)");
+  return t;
+}
+
+CameraSpec read_camera(JsonFields f) {
+  CameraSpec c;
+  c.id = f.string("id");
+  c.ir = read_intrinsics(f.object("ir"));
+  c.rgb = f.has("rgb") ? read_intrinsics(f.object("rgb")) : c.ir;
+  if (f.has("ir_to_rgb")) c.ir_to_rgb = read_transform(f.object("ir_to_rgb"));
+  c.camera_to_world = read_transform(f.object("camera_to_world"));
+  c.depth_registered = f.boolean("depth_registered", false);
+  c.depth_scale = f.number("depth_scale", 0.0);
+  if (f.has("disparity")) {
+    auto d = f.object("disparity");
+    c.disparity.baseline = d.positive("baseline", 0.075);
+    c.disparity.focal = d.positive("focal", 580.0);
+    c.disparity.doff = d.number("doff", 1090.0);
+  }
+  if (f.has("depth_correction")) {
+    auto d = f.object("depth_correction");
+    c.correction.coefficients = d.numbers("coefficients", {});
+    if (d.has("domain")) {
+      const auto dom = d.numbers("domain", {});
+      if (dom.size() != 2 || !(dom[0] < dom[1])) {
+        d.problem("/domain", "expected [lo, hi] with lo < hi");
+      } else {
+        c.correction.domain_lo = dom[0];
+        c.correction.domain_hi = dom[1];
+      }
+    }
+    if (d.has("residual_covariance")) c.correction.residual_covariance = d.matrix3("residual_covariance");
+  }
+  c.sim.true_camera_to_world = c.camera_to_world;
+  if (f.has("simulation")) {
+    auto s = f.object("simulation");
+    if (s.has("true_camera_to_world")) c.sim.true_camera_to_world = read_transform(s.object("true_camera_to_world"));
+    c.sim.depth_bias = s.numbers("depth_bias", {0.0});
+    c.sim.disparity_noise_px = s.non_negative("disparity_noise_px", c.sim.disparity_noise_px);
+    c.sim.lateral_noise_px = s.non_negative("lateral_noise_px", c.sim.lateral_noise_px);
+    c.sim.interference_rate = s.number_in("interference_rate", c.sim.interference_rate, 0.0, 1.0);
+    c.sim.colour_noise = s.non_negative("colour_noise", c.sim.colour_noise);
+    c.sim.seed_offset = static_cast<std::uint64_t>(s.integer("seed_offset", 0, 0, 1LL << 40));
+  }
+  return c;
+}
+
+}  // namespace
+
+Rig parse_rig(const json& doc, const std::string& file) {
+  std::vector<Problem> problems;
+  JsonFields root(doc, file, "", problems);
+  Rig rig;
+  rig.raw = doc;
+  rig.name = root.string("name", "");
+  if (root.has("room")) {
+    auto room = root.object("room");
+    rig.room_size = room.vector3("size");
+  }
+  const json* cams = root.array("cameras");
+  if (cams) {
+    if (cams->empty()) root.problem("/cameras", "a rig needs at least one camera");
+    for (std::size_t i = 0; i < cams->size(); ++i) {
+      JsonFields cf((*cams)[i], file, fmt::format("/cameras/{}", i), problems);
+      if (!(*cams)[i].is_object()) {
+        cf.problem("", "expected an object");
+        continue;
+      }
+      CameraSpec c = read_camera(cf);
+      for (std::size_t j = 0; j < rig.cameras.size(); ++j)
+        if (!c.id.empty() && rig.cameras[j].id == c.id)
+          cf.problem("/id", fmt::format("duplicate camera id '{}' (also /cameras/{})", c.id, j));
+      rig.cameras.push_back(std::move(c));
+    }
+  }
+  if (!problems.empty()) throw InputError(std::move(problems));
+  return rig;
+}
+
+Rig load_rig(const std::filesystem::path& file) {
+  const json doc = detail::read_json_file(file);
+  Rig rig = parse_rig(doc, file.string());
+  rig.file = file;
+  return rig;
+}
+
+}  // namespace rgbdflow

@@ -1,0 +1,11 @@
+# GoogleTest suites, mirroring core/ and plugins/; end-to-end graph runs live in tests/e2e.
+rgbdflow_add_component(core)
+rgbdflow_add_component(plugins/capture)
+rgbdflow_add_component(plugins/depth)
+rgbdflow_add_component(plugins/markers)
+rgbdflow_add_component(plugins/filters)
+rgbdflow_add_component(plugins/fusion)
+rgbdflow_add_component(plugins/eval)
+rgbdflow_add_component(plugins/io)
+rgbdflow_add_component(cuda)
+rgbdflow_add_component(e2e)
