@@ -1,4 +1,4 @@
-# rgbdflow_add_plugin(NAME SOURCES ... [LIBS ...])
+# rgbdflow_add_plugin(NAME SOURCES ... [LIBS ...] [NO_INSTALL])
 #
 # Builds a plugin library: a shared module loaded by the rgbdflow registry. Every
 # RGBDFLOW_REGISTER_STAGE(...) in SOURCES is exported through Boost.DLL with the SDK's ABI version.
@@ -10,7 +10,7 @@
 # In the source tree the library goes to the build tree's plugins/ folder (searched by default);
 # out of tree it goes to the current build folder: point RGBDFLOW_PLUGIN_PATH or --plugin-dir there.
 function(rgbdflow_add_plugin name)
-  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(A "NO_INSTALL" "" "SOURCES;LIBS" ${ARGN})
   set(export_src "${CMAKE_CURRENT_BINARY_DIR}/${name}_plugin_export.cpp")
   file(GENERATE OUTPUT "${export_src}" CONTENT "#include <rgbdflow/plugin_export.inc>\n")
   add_library(${name} MODULE ${A_SOURCES} "${export_src}")
@@ -29,6 +29,8 @@ function(rgbdflow_add_plugin name)
       rgbdflow_warnings(${name})
       rgbdflow_fast_math(${name})
     endif()
-    install(TARGETS ${name} LIBRARY DESTINATION "${RGBDFLOW_PLUGIN_INSTALL_DIR}")
+    if(NOT A_NO_INSTALL)
+      install(TARGETS ${name} LIBRARY DESTINATION "${RGBDFLOW_PLUGIN_INSTALL_DIR}")
+    endif()
   endif()
 endfunction()

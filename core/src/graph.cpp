@@ -134,6 +134,11 @@ struct Loader {
           problem(label, ptr + "/params", "expected an object of parameters, got " + short_dump(n["params"]));
         } else {
           for (const auto& [k, v] : n["params"].items()) {
+            if (v.is_null()) {  // merge-patch style: null removes an inherited parameter
+              spec->params.erase(k);
+              spec->param_origins.erase(k);
+              continue;
+            }
             spec->params[k] = v;
             spec->param_origins[k] = {label, ptr};
           }
@@ -345,15 +350,18 @@ void check_param(const json& schema, const std::string& key, const json& v, std:
   valijson::ValidationResults results;
   valijson::adapters::NlohmannJsonAdapter value_adapter(v);
   if (!validator.validate(vs, value_adapter, &results)) {
+    // Report the innermost (deepest) error; valijson prints numbers with std::to_string.
     valijson::ValidationResults::Error err;
-    std::string last;
+    std::string best;
+    std::size_t depth = 0;
     while (results.popError(err)) {
+      if (!best.empty() && err.context.size() <= depth) continue;
+      depth = err.context.size();
       std::string path;
       for (std::size_t i = 1; i < err.context.size(); ++i) path += err.context[i];
-      last = fmt::format("= {}. Violated constraint{}: {}", format_value(v), path.empty() ? "" : " at " + path, err.description);
+      best = fmt::format("= {}. Violated constraint{}: {}", format_value(v), path.empty() ? "" : " at " + path, err.description);
     }
-    // The last error is the innermost one; valijson prints numbers with std::to_string.
-    violations.push_back(std::regex_replace(last, std::regex(R"((\.\d*?[1-9])0+\b|\.0+\b)"), "$1"));
+    violations.push_back(std::regex_replace(best, std::regex(R"((\.\d*?[1-9])0+\b|\.0+\b)"), "$1"));
   }
 }
 
@@ -555,6 +563,7 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
   std::vector<std::string> node_ids;
   for (const auto& n : g.nodes) node_ids.push_back(n.id);
   std::map<std::pair<std::size_t, std::size_t>, std::string> input_taken;  // (node, slot) -> edge origin
+  std::set<std::pair<std::string, std::string>> attempted;  // (node, input) named by some edge
   auto port_names = [](const std::vector<PortSpec>& ps) {
     std::vector<std::string> v;
     for (const auto& p : ps) v.push_back(p.name);
@@ -573,6 +582,7 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
       if (!from) ep_problem("/from", fmt::format("'{}' is not node.port or node.port[camera]", from_s));
       if (!to) ep_problem("/to", fmt::format("'{}' is not node.port or node.port[camera]", to_s));
       if (!from || !to) break;
+      attempted.insert({to->node, to->port});
       const int fi = g.find(from->node);
       const int ti = g.find(to->node);
       if (fi < 0) ep_problem("/from", fmt::format("no node '{}'{}", from->node, did_you_mean(from->node, node_ids)));
@@ -664,6 +674,8 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
     for (std::size_t p = 0; p < n.info->inputs.size(); ++p) {
       const PortSpec& port = n.info->inputs[p];
       if (port.optional || port.multiplicity == PortMultiplicity::kPerCamera) continue;
+      // An edge meant for this input that failed was reported already.
+      if (attempted.count({n.id, port.name})) continue;
       if (!input_taken.count({i, n.layout.input_offset[p]}))
         problem(n.origin, "", fmt::format("input '{}' of node '{}' (stage {}) is not connected", port.name, n.id, n.stage));
     }

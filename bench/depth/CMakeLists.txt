@@ -1,0 +1,3 @@
+add_executable(rgbdflow_bench_depth depth_bench.cpp)
+target_link_libraries(rgbdflow_bench_depth PRIVATE rgbdflow_depth_algo benchmark::benchmark)
+rgbdflow_warnings(rgbdflow_bench_depth)

@@ -1,0 +1,130 @@
+// Per-stage depth kernels and the fused pipeline at 640 x 480, one thread (ms per frame =
+// reported time).
+#include <rgbdflow/depth/depth_pipeline.hpp>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+
+#include <random>
+
+namespace {
+
+using namespace rgbdflow;
+using namespace rgbdflow::depth;
+
+CameraSpec kinect_camera() {
+  CameraSpec c;
+  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
+  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
+  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
+  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003, 0.001, 0, 0, 0, 0.0005};
+  return c;
+}
+
+// A static scene with noise: a smooth surface 1-4 m, 5 % holes.
+cv::Mat raw_frame(int seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> jitter(-1, 1), hole(0, 19);
+  cv::Mat raw(480, 640, CV_16UC1);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u)
+      raw.at<std::uint16_t>(v, u) =
+          hole(rng) == 0 ? 2047 : static_cast<std::uint16_t>(700 + (u + v) * 300 / 1120 + jitter(rng));
+  return raw;
+}
+
+cv::Mat colour_frame() {
+  cv::Mat c(480, 640, CV_8UC3);
+  cv::randu(c, 0, 256);
+  return c;
+}
+
+struct Setup {
+  Setup() { cv::setNumThreads(1); }
+} setup;
+
+void BM_Lut(benchmark::State& st) {
+  const CameraSpec cam = kinect_camera();
+  const DepthLut lut = DepthLut::kinect(cam.disparity, cam.correction, {});
+  const cv::Mat raw = raw_frame(1);
+  cv::Mat depth(480, 640, CV_32FC1);
+  for (auto _ : st) {
+    lut.apply(raw, depth);
+    benchmark::DoNotOptimize(depth.data);
+  }
+}
+BENCHMARK(BM_Lut)->Unit(benchmark::kMillisecond);
+
+void BM_TemporalFilter(benchmark::State& st) {
+  const CameraSpec cam = kinect_camera();
+  const DepthLut lut = DepthLut::kinect(cam.disparity, cam.correction, {});
+  cv::Mat d0, d1, out(480, 640, CV_32FC1);
+  lut.apply(raw_frame(1), d0);
+  lut.apply(raw_frame(2), d1);
+  TemporalDepthFilter filter(640, 480);
+  int k = 0;
+  for (auto _ : st) {
+    filter.update((k++ & 1) ? d1 : d0, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_TemporalFilter)->Unit(benchmark::kMillisecond);
+
+void BM_BackProject(benchmark::State& st) {
+  const CameraSpec cam = kinect_camera();
+  cv::Mat depth, xyz(480, 640, CV_32FC3);
+  DepthLut::kinect(cam.disparity, {}, {}).apply(raw_frame(1), depth);
+  for (auto _ : st) {
+    back_project(depth, cam.ir, xyz);
+    benchmark::DoNotOptimize(xyz.data);
+  }
+}
+BENCHMARK(BM_BackProject)->Unit(benchmark::kMillisecond);
+
+void BM_Registration(benchmark::State& st) {
+  const CameraSpec cam = kinect_camera();
+  cv::Mat depth, out(480, 640, CV_8UC3);
+  DepthLut::kinect(cam.disparity, {}, {}).apply(raw_frame(1), depth);
+  const cv::Mat colour = colour_frame();
+  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb);
+  for (auto _ : st) {
+    reg.apply(depth, colour, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_Registration)->Unit(benchmark::kMillisecond);
+
+void BM_FusedPipeline(benchmark::State& st) {
+  CameraSpec cam = kinect_camera();
+  DepthPipelineOptions o;
+  o.temporal_filter = st.range(0) != 0;
+  DepthPipeline p(cam, o);
+  const cv::Mat r0 = raw_frame(1), r1 = raw_frame(2), colour = colour_frame();
+  int k = 0;
+  for (auto _ : st) {
+    p.process((k++ & 1) ? r1 : r0, colour);
+    benchmark::DoNotOptimize(p.colour().data);
+  }
+}
+BENCHMARK(BM_FusedPipeline)->Arg(1)->Arg(0)->ArgName("filter")->Unit(benchmark::kMillisecond);
+
+void BM_FusedPipelineTum(benchmark::State& st) {
+  CameraSpec cam;
+  cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
+  cam.depth_registered = true;
+  cam.depth_scale = 5000.0;
+  DepthPipeline p(cam);
+  cv::Mat raw = raw_frame(1);
+  raw *= 8;  // 16-bit fixed-point depth
+  const cv::Mat colour = colour_frame();
+  for (auto _ : st) {
+    p.process(raw, colour);
+    benchmark::DoNotOptimize(p.colour().data);
+  }
+}
+BENCHMARK(BM_FusedPipelineTum)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,3 @@
+add_executable(rgbdflow_bench_markers markers_bench.cpp)
+target_link_libraries(rgbdflow_bench_markers PRIVATE rgbdflow_markers_algo benchmark::benchmark)
+rgbdflow_warnings(rgbdflow_bench_markers)

@@ -1,0 +1,69 @@
+// rgbdflow/depth/temporal_filter.hpp: per-pixel temporal Kalman filter on depth
+// (paper eqs. 2-6, with the corrections of ALGORITHMS.md 3).
+//
+// Each pixel carries a scalar state (z, P) (m, m^2). Per frame, with measurement m (0 = invalid):
+//   r  = sigma_z(m)^2                      measurement variance from the depth noise model
+//   P- = P + q,  q = q_abs + q_rel r       prediction with process noise (random-walk depth)
+//   nu = m - z                             innovation
+//   reset when m is invalid, when the pixel has no state (z = 0), or when nu^2 > g^2 (P- + r):
+//       z = m, P = r                       (an invalid m gives z = 0, P = 0: "no depth")
+//   else K = P- / (P- + r)                 (eq. 4)
+//        z = z + K nu,  P = (1 - K) P-     (eqs. 5-6)
+// Without q the gain decays like 1/k and the filter turns into a running mean that lags moving
+// surfaces; the gate resets a pixel as soon as a surface moves, so moving surfaces are followed
+// at once and static ones are smoothed. q is relative to r by default (q_rel) because r spans
+// three orders of magnitude over the working range: the steady-state gain, hence the smoothing
+// (about 3.8x lower temporal std for q_rel = 0.02), is then the same at every depth.
+//
+// Noise models (ALGORITHMS.md 2):
+//   kAxial:             sigma_z = k z^2, k = 1.425e-3 m^-1 (Khoshelham & Elberink 2012);
+//   kQuantisationAware: sigma_z^2 = (k z^2)^2 + dz^2 / 12 with dz = z^2 / (8 b f), the variance of
+//                       the uniform rounding to a raw disparity level (default; at 3 m it raises
+//                       sigma_z from 12.8 mm to 14.8 mm). Both are r = c z^4, c computed once.
+// The loop is branch-free (selects only) so it vectorises under -fno-trapping-math.
+#pragma once
+
+#include <rgbdflow/camera_model.hpp>
+
+#include <opencv2/core.hpp>
+
+namespace rgbdflow::depth {
+
+enum class DepthNoiseModel { kAxial, kQuantisationAware };
+
+struct TemporalFilterOptions {
+  double q_abs = 0.0;          // m^2 per frame
+  double q_rel = 0.02;         // process noise as a fraction of r, per frame
+  double gate_sigma = 3.0;     // innovation gate g, in standard deviations of (P- + r)
+  double sigma_coeff = 1.425e-3;  // k of sigma_z = k z^2, m^-1
+  DepthNoiseModel noise = DepthNoiseModel::kQuantisationAware;
+  KinectDisparityModel disparity;  // b and f for the quantisation step
+};
+
+// Constants of the per-pixel update, derived once from the options.
+struct KalmanCoefficients {
+  float q_abs = 0, q_rel = 0, r_coeff = 0, gate2 = 0;
+  static KalmanCoefficients from(const TemporalFilterOptions& o);
+};
+
+class TemporalDepthFilter {
+ public:
+  TemporalDepthFilter(int width, int height, const TemporalFilterOptions& options = {});
+
+  // in: CV_32FC1 depth (m, 0 = invalid) of the filter's size; out: filtered depth (may alias in).
+  void update(const cv::Mat& in, cv::Mat& out);
+  // Forgets every pixel's state (next frame resets all pixels to their measurements).
+  void reset();
+
+  const cv::Mat& state() const { return z_; }        // CV_32FC1, m
+  const cv::Mat& variance() const { return p_; }     // CV_32FC1, m^2
+  cv::Mat& state_mut() { return z_; }
+  cv::Mat& variance_mut() { return p_; }
+  const KalmanCoefficients& coefficients() const { return c_; }
+
+ private:
+  KalmanCoefficients c_;
+  cv::Mat z_, p_;
+};
+
+}  // namespace rgbdflow::depth

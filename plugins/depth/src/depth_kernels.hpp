@@ -1,0 +1,99 @@
+// Private per-pixel kernels shared by the separate depth steps and the fused DepthPipeline, so
+// both give identical results. Each is branch-free (selects only) so rows vectorise under
+// -fno-trapping-math.
+#pragma once
+
+#include <rgbdflow/depth/temporal_filter.hpp>
+
+#include <cmath>
+#include <cstdint>
+
+namespace rgbdflow::depth::detail {
+
+// One row of the LUT: out[i] = table[min(raw[i], last)].
+inline void lut_row(const std::uint16_t* raw, const float* table, std::uint32_t last, float* out,
+                    int n) {
+  for (int i = 0; i < n; ++i) {
+    const std::uint32_t r = raw[i];
+    out[i] = table[r < last ? r : last];
+  }
+}
+
+// One row of the temporal filter (see temporal_filter.hpp for the equations). m: measurement
+// row, z/p: state rows (updated), out: filtered depth (may alias m).
+inline void kalman_row(const float* m_in, float* z_state, float* p_state, float* out,
+                       const KalmanCoefficients& c, int n) {
+  for (int i = 0; i < n; ++i) {
+    const float m = m_in[i];
+    const float z = z_state[i];
+    const float m2 = m * m;
+    const float r = c.r_coeff * (m2 * m2);           // sigma_z(m)^2
+    const float pp = p_state[i] + (c.q_abs + c.q_rel * r);  // P- = P + q
+    const float nu = m - z;                          // innovation
+    const float s = pp + r;                          // innovation variance
+    const bool keep = (m > 0.0f) & (z > 0.0f) & (nu * nu <= c.gate2 * s);
+    const float k = pp / (s + 1e-30f);               // eq. 4 (guard only matters when s = 0)
+    const float z_new = keep ? z + k * nu : m;       // eq. 5, or reset to the measurement
+    const float p_new = keep ? (1.0f - k) * pp : r;  // eq. 6, or reset to r (0 when invalid)
+    z_state[i] = z_new;
+    p_state[i] = p_new;
+    out[i] = z_new;
+  }
+}
+
+// One row of back-projection: xyz = z (ax[u], by, 1).
+inline void back_project_row(const float* z, const float* ax, float by, float* xyz, int n) {
+  for (int i = 0; i < n; ++i) {
+    xyz[3 * i + 0] = ax[i] * z[i];
+    xyz[3 * i + 1] = by * z[i];
+    xyz[3 * i + 2] = z[i];
+  }
+}
+
+// One row of registration indices: for depth z at ray (ax[u], by, 1),
+// p' = R (z ray) + T = z (ax R.col0 + (by R.col1 + R.col2)) + T, projected and rounded to the
+// nearest RGB pixel (floor(x + 0.5)); -1 when z <= 0, p'.z <= 0 or outside the colour image.
+inline void registration_row(const float* z_row, const float* ax, float by, const float* R,
+                             const float* T, float fx, float fy, float cx, float cy, int rgb_w,
+                             int rgb_h, int* index, int n) {
+  const float b0 = by * R[1] + R[2];
+  const float b1 = by * R[4] + R[5];
+  const float b2 = by * R[7] + R[8];
+  for (int i = 0; i < n; ++i) {
+    const float z = z_row[i];
+    const float px = z * (ax[i] * R[0] + b0) + T[0];
+    const float py = z * (ax[i] * R[3] + b1) + T[1];
+    const float pz = z * (ax[i] * R[6] + b2) + T[2];
+    const bool front = (z > 0.0f) & (pz > 1e-6f);
+    const float inv = 1.0f / (front ? pz : 1.0f);
+    // Nearest pixel floor(x + 0.5): inside the image x + 0.5 >= 0, where truncation is floor,
+    // so no floor() call is needed (it blocks vectorisation without SSE4.1).
+    const float u = fx * px * inv + cx + 0.5f;
+    const float v = fy * py * inv + cy + 0.5f;
+    const bool inside = front & (u >= 0.0f) & (u < static_cast<float>(rgb_w)) & (v >= 0.0f) &
+                        (v < static_cast<float>(rgb_h));
+    const int ui = static_cast<int>(inside ? u : 0.0f);
+    const int vi = static_cast<int>(inside ? v : 0.0f);
+    index[i] = inside ? vi * rgb_w + ui : -1;
+  }
+}
+
+// Identity registration indices (depth already on the colour grid).
+inline void identity_row(const float* z_row, int row, int w, int* index, int n) {
+  const int base = row * w;
+  for (int i = 0; i < n; ++i) index[i] = z_row[i] > 0.0f ? base + i : -1;
+}
+
+// Gather of one registered colour row: out[i] = colour[index[i]] or black.
+inline void gather_row(const std::uint8_t* colour, const int* index, std::uint8_t* out, int n) {
+  for (int i = 0; i < n; ++i) {
+    const int j = index[i];
+    const int s = j < 0 ? 0 : j;
+    const std::uint8_t keep = j < 0 ? 0 : 0xFF;
+    out[3 * i + 0] = colour[3 * s + 0] & keep;
+    out[3 * i + 1] = colour[3 * s + 1] & keep;
+    out[3 * i + 2] = colour[3 * s + 2] & keep;
+  }
+}
+
+}  // namespace rgbdflow::depth::detail

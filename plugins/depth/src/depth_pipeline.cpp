@@ -1,0 +1,66 @@
+#include <rgbdflow/depth/depth_pipeline.hpp>
+
+#include "depth_kernels.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace rgbdflow::depth {
+namespace {
+
+const Intrinsics& grid_of(const CameraSpec& c) { return c.depth_registered ? c.rgb : c.ir; }
+
+}  // namespace
+
+DepthPipeline::DepthPipeline(const CameraSpec& camera, const DepthPipelineOptions& options)
+    : options_(options),
+      grid_(grid_of(camera)),
+      lut_(DepthLut::for_camera(camera, options.lut)),
+      registration_(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered),
+      rays_(grid_),
+      row_depth_(grid_.width),
+      row_index_(grid_.width) {
+  if (options.temporal_filter) filter_.emplace(grid_.width, grid_.height, options.filter);
+  const cv::Size size(grid_.width, grid_.height);
+  if (options.outputs & kOutputDepth) depth_.create(size, CV_32FC1);
+  if (options.outputs & kOutputXyz) xyz_.create(size, CV_32FC3);
+  if (options.outputs & kOutputColour) colour_.create(size, CV_8UC3);
+}
+
+void DepthPipeline::reset_filter() {
+  if (filter_) filter_->reset();
+}
+
+void DepthPipeline::process(const cv::Mat& raw, const cv::Mat& colour) {
+  if (raw.type() != CV_16UC1 || raw.cols != grid_.width || raw.rows != grid_.height)
+    throw std::invalid_argument("depth pipeline: raw depth must be CV_16UC1 of " +
+                                std::to_string(grid_.width) + "x" + std::to_string(grid_.height));
+  const bool want_colour = options_.outputs & kOutputColour;
+  if (want_colour && (colour.type() != CV_8UC3 || colour.cols != registration_.rgb_width() ||
+                      colour.rows != registration_.rgb_height() || !colour.isContinuous()))
+    throw std::invalid_argument("depth pipeline: colour must be continuous CV_8UC3 of " +
+                                std::to_string(registration_.rgb_width()) + "x" +
+                                std::to_string(registration_.rgb_height()));
+  const bool want_depth = options_.outputs & kOutputDepth;
+  const bool want_xyz = options_.outputs & kOutputXyz;
+  const int w = grid_.width;
+  const float* table = lut_.data();
+  const std::uint32_t last = lut_.last_index();
+
+  // One pass per row: LUT -> filter -> xyz -> registration indices -> gather, the row staying
+  // in L1 between the steps.
+  for (int v = 0; v < grid_.height; ++v) {
+    float* z = want_depth ? depth_.ptr<float>(v) : row_depth_.data();
+    detail::lut_row(raw.ptr<std::uint16_t>(v), table, last, z, w);
+    if (filter_)
+      detail::kalman_row(z, filter_->state_mut().ptr<float>(v), filter_->variance_mut().ptr<float>(v),
+                         z, filter_->coefficients(), w);
+    if (want_xyz) detail::back_project_row(z, rays_.ax.data(), rays_.by[v], xyz_.ptr<float>(v), w);
+    if (want_colour) {
+      registration_.row_indices(v, z, row_index_.data());
+      detail::gather_row(colour.data, row_index_.data(), colour_.ptr<std::uint8_t>(v), w);
+    }
+  }
+}
+
+}  // namespace rgbdflow::depth

@@ -1,0 +1,73 @@
+// rgbdflow/markers/blob_detection.hpp: colour segmentation and blobs (paper sec. IV.B, eq. 15;
+// ALGORITHMS.md 7).
+//
+// BGR -> HSV (OpenCV 8-bit: H = hue/2 in 0..179, S and V in 0..255), threshold, erode then
+// dilate (a morphological opening, removing specks smaller than the kernel), 8-connected
+// components with their moments: area m00, centroid (m10/m00, m01/m00) (eq. 15, on the binary
+// mask), bounding box. Blobs are accepted by area and shape (fill ratio of the box, aspect
+// ratio of the box), which rejects thin lines and ragged regions of similar colour.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+namespace rgbdflow::markers {
+
+// Inclusive HSV ranges (OpenCV 8-bit units). h_min > h_max wraps around 0 (red: e.g. 170..10).
+struct HsvRange {
+  int h_min = 20, h_max = 40;    // yellow is H = 30 (60 degrees)
+  int s_min = 100, s_max = 255;  // saturation stays high when light dims; greys are rejected
+  int v_min = 40, v_max = 255;   // pure yellow at 30 % room light has V about 75
+};
+
+// Default range for the simulator's yellow markers, down to about 16 % light.
+inline HsvRange yellow_range() { return {}; }
+// A red range (hue wraps around 0), as used on the TUM data's red tape dispenser.
+inline HsvRange red_range() { return {170, 8, 120, 255, 60, 255}; }
+
+// mask (CV_8UC1, 255 inside) of the pixels of bgr (CV_8UC3) inside the range; hsv is scratch.
+// Throws std::invalid_argument for ranges outside OpenCV's 8-bit HSV units.
+void threshold_hsv(const cv::Mat& bgr, const HsvRange& range, cv::Mat& hsv, cv::Mat& mask);
+
+struct BlobFilter {
+  int kernel_size = 3;        // opening kernel (square, pixels); 0 or 1 = off
+  double min_area = 12;       // m00, pixels
+  double max_area = 40000;
+  double min_fill = 0.35;     // area / (box width * box height); a disc has 0.785
+  double max_aspect = 3.0;    // max(w, h) / min(w, h) of the box
+};
+
+struct Blob {
+  Eigen::Vector2d centroid{0, 0};  // eq. 15, pixels of the full image
+  double area = 0;                 // m00, pixels
+  cv::Rect box;                    // full-image pixels
+  int label = 0;                   // label in BlobDetector::labels() (within the search window)
+};
+
+// Owns the buffers of the segmentation, allocated for one image size and reused.
+class BlobDetector {
+ public:
+  BlobDetector(const HsvRange& range = {}, const BlobFilter& filter = {});
+
+  // Accepted blobs of bgr inside `window` (clipped to the image; an empty rect = whole image),
+  // sorted by decreasing area. The returned reference stays valid until the next call.
+  const std::vector<Blob>& detect(const cv::Mat& bgr, cv::Rect window = {});
+
+  const cv::Mat& mask() const { return mask_; }      // full size; valid inside window()
+  const cv::Mat& labels() const { return labels_; }  // CV_32S, full size; valid inside window()
+  cv::Rect window() const { return window_; }
+  const HsvRange& range() const { return range_; }
+  const BlobFilter& filter() const { return filter_; }
+
+ private:
+  HsvRange range_;
+  BlobFilter filter_;
+  cv::Mat kernel_;
+  cv::Mat hsv_, mask_, opened_, labels_, stats_, centroids_;
+  cv::Rect window_;
+  std::vector<Blob> blobs_;
+};
+
+}  // namespace rgbdflow::markers

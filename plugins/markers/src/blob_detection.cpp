@@ -1,0 +1,104 @@
+#include <rgbdflow/markers/blob_detection.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace rgbdflow::markers {
+namespace {
+
+void check_range(const HsvRange& r) {
+  const bool ok = r.h_min >= 0 && r.h_min <= 179 && r.h_max >= 0 && r.h_max <= 179 && r.s_min >= 0 &&
+                  r.s_min <= r.s_max && r.s_max <= 255 && r.v_min >= 0 && r.v_min <= r.v_max &&
+                  r.v_max <= 255;
+  if (!ok)
+    throw std::invalid_argument(
+        "HSV range h " + std::to_string(r.h_min) + ".." + std::to_string(r.h_max) + ", s " +
+        std::to_string(r.s_min) + ".." + std::to_string(r.s_max) + ", v " + std::to_string(r.v_min) +
+        ".." + std::to_string(r.v_max) +
+        ". Violated constraint: 0 <= h <= 179, 0 <= s_min <= s_max <= 255, 0 <= v_min <= v_max <= 255");
+}
+
+}  // namespace
+
+void threshold_hsv(const cv::Mat& bgr, const HsvRange& r, cv::Mat& hsv, cv::Mat& mask) {
+  check_range(r);
+  if (bgr.type() != CV_8UC3) throw std::invalid_argument("threshold_hsv: colour must be CV_8UC3");
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  if (r.h_min <= r.h_max) {
+    cv::inRange(hsv, cv::Scalar(r.h_min, r.s_min, r.v_min), cv::Scalar(r.h_max, r.s_max, r.v_max), mask);
+    return;
+  }
+  // Wrap-around: [h_min, 179] or [0, h_max]. Shifting hue by (180 - h_min) mod 180 maps the
+  // range onto [0, h_max + 180 - h_min]; one in-place LUT on the hue channel does it.
+  const int shift = 180 - r.h_min;
+  cv::Mat lut(1, 256, CV_8UC3);
+  for (int i = 0; i < 256; ++i) {
+    const int h = i < 180 ? (i + shift) % 180 : 255;  // hues > 179 never occur
+    lut.at<cv::Vec3b>(0, i) = cv::Vec3b(static_cast<uchar>(h), static_cast<uchar>(i), static_cast<uchar>(i));
+  }
+  cv::LUT(hsv, lut, hsv);
+  cv::inRange(hsv, cv::Scalar(0, r.s_min, r.v_min), cv::Scalar(r.h_max + shift, r.s_max, r.v_max), mask);
+}
+
+BlobDetector::BlobDetector(const HsvRange& range, const BlobFilter& filter)
+    : range_(range), filter_(filter) {
+  check_range(range);
+  if (filter.kernel_size < 0 || !(filter.min_area >= 0) || !(filter.max_area >= filter.min_area) ||
+      !(filter.min_fill >= 0 && filter.min_fill <= 1) || !(filter.max_aspect >= 1))
+    throw std::invalid_argument(
+        "blob filter: kernel_size = " + std::to_string(filter.kernel_size) + ", min_area = " +
+        std::to_string(filter.min_area) + ", max_area = " + std::to_string(filter.max_area) +
+        ", min_fill = " + std::to_string(filter.min_fill) + ", max_aspect = " +
+        std::to_string(filter.max_aspect) +
+        ". Violated constraint: kernel_size >= 0, 0 <= min_area <= max_area, 0 <= min_fill <= 1, "
+        "max_aspect >= 1");
+  if (filter.kernel_size > 1)
+    kernel_ = cv::getStructuringElement(cv::MORPH_RECT, {filter.kernel_size, filter.kernel_size});
+  blobs_.reserve(64);
+}
+
+const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect window) {
+  if (bgr.type() != CV_8UC3) throw std::invalid_argument("blob detector: colour must be CV_8UC3");
+  if (hsv_.size() != bgr.size()) {  // first frame or a new size: allocate once
+    hsv_.create(bgr.size(), CV_8UC3);
+    mask_.create(bgr.size(), CV_8UC1);
+    opened_.create(bgr.size(), CV_8UC1);
+    labels_.create(bgr.size(), CV_32SC1);
+  }
+  const cv::Rect full(0, 0, bgr.cols, bgr.rows);
+  window_ = window.area() > 0 ? (window & full) : full;
+  blobs_.clear();
+  if (window_.area() == 0) return blobs_;
+
+  // Views into the full-size buffers: OpenCV writes into them without reallocating.
+  cv::Mat hsv = hsv_(window_), mask = mask_(window_), opened = opened_(window_);
+  cv::Mat labels = labels_(window_);
+  threshold_hsv(bgr(window_), range_, hsv, mask);
+  cv::Mat& binary = kernel_.empty() ? mask : opened;
+  if (!kernel_.empty()) cv::morphologyEx(mask, opened, cv::MORPH_OPEN, kernel_);
+  const int n = cv::connectedComponentsWithStats(binary, labels, stats_, centroids_, 8, CV_32S,
+                                                 cv::CCL_BBDT);
+  for (int l = 1; l < n; ++l) {
+    const int* s = stats_.ptr<int>(l);
+    const double area = s[cv::CC_STAT_AREA];
+    const int w = s[cv::CC_STAT_WIDTH], h = s[cv::CC_STAT_HEIGHT];
+    const double fill = area / (static_cast<double>(w) * h);
+    const double aspect = static_cast<double>(std::max(w, h)) / std::min(w, h);
+    if (area < filter_.min_area || area > filter_.max_area || fill < filter_.min_fill ||
+        aspect > filter_.max_aspect)
+      continue;
+    Blob b;
+    b.centroid = {centroids_.at<double>(l, 0) + window_.x, centroids_.at<double>(l, 1) + window_.y};
+    b.area = area;
+    b.box = cv::Rect(s[cv::CC_STAT_LEFT] + window_.x, s[cv::CC_STAT_TOP] + window_.y, w, h);
+    b.label = l;
+    blobs_.push_back(b);
+  }
+  std::sort(blobs_.begin(), blobs_.end(), [](const Blob& a, const Blob& b) { return a.area > b.area; });
+  return blobs_;
+}
+
+}  // namespace rgbdflow::markers

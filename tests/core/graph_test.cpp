@@ -1,0 +1,276 @@
+// Graph files: one test per validation rule, pinning its exact message; expansion, extends and
+// overrides.
+#include "test_stages.hpp"
+#include "test_util.hpp"
+
+#include <rgbdflow/graph.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace rgbdflow::testing {
+namespace {
+
+using ::testing::ElementsAre;
+
+class GraphTest : public ::testing::Test {
+ protected:
+  GraphTest() {
+    add_test_stages(registry_);
+    dir_.write("rig3.json", rig_json(3));
+  }
+  std::string file(const std::string& name) const { return (dir_.path() / name).string(); }
+  std::vector<std::string> problems(const std::string& name, const std::string& text, std::vector<std::string> sets = {}) {
+    dir_.write(name, text);
+    return problems_of([&] { load_graph(dir_.path() / name, sets, registry_); });
+  }
+  Graph load(const std::string& name, const std::string& text, std::vector<std::string> sets = {}) {
+    dir_.write(name, text);
+    return load_graph(dir_.path() / name, sets, registry_);
+  }
+  Registry registry_;
+  TempDir dir_;
+};
+
+constexpr const char* kChain = R"({
+  "nodes": [
+    {"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"theta": 0.5}},
+    {"id": "sink", "stage": "test.sink"}
+  ],
+  "edges": ["src.out -> p.in", {"from": "p.out", "to": "sink.in"}]
+})";
+
+TEST_F(GraphTest, ValidChainLoadsInTopologicalOrderWithDefaults) {
+  Graph g = load("g.json", kChain);
+  ASSERT_EQ(g.nodes.size(), 3u);
+  EXPECT_EQ(g.nodes[0].id, "src");
+  EXPECT_EQ(g.nodes[2].id, "sink");
+  const auto& p = g.nodes[static_cast<std::size_t>(g.find("p"))].params;
+  EXPECT_DOUBLE_EQ(p["theta"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(p["gain"].get<double>(), 1.0);  // default filled in
+  EXPECT_EQ(p["mode"], "fast");
+  EXPECT_EQ(g.edges.size(), 2u);
+}
+
+TEST_F(GraphTest, JsonSyntaxErrorNamesLineAndColumn) {
+  const auto p = problems("bad.json", "{\n  \"nodes\": [\n    {\"id\": \"a\",, }\n  ]\n}\n");
+  ASSERT_EQ(p.size(), 1u);
+  EXPECT_EQ(p[0].rfind(file("bad.json") + ":3:16: JSON syntax error: ", 0), 0u) << p[0];
+}
+
+TEST_F(GraphTest, UnknownStageSuggestsNearest) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.sourse"}]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /nodes/0/stage: no stage 'test.sourse'; did you mean 'test.source'?"));
+}
+
+TEST_F(GraphTest, ParameterBelowExclusiveMinimum) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"theta": -1}}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.out -> p.in", "p.out -> sink.in"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") +
+                             ": /nodes/1/params/theta = -1. Violated constraint: theta > 0 (stage test.params, node p)."));
+}
+
+TEST_F(GraphTest, ParameterWrongTypeEnumAndRange) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"gain": 11, "mode": "slow", "count": 1.5, "enabled": "yes"}},
+    {"id": "sink", "stage": "test.sink"}], "edges": ["src.out -> p.in", "p.out -> sink.in"]})");
+  const std::string f = file("g.json");
+  EXPECT_THAT(p, ElementsAre(f + ": /nodes/1/params/count = 1.5. Expected an integer (stage test.params, node p).",
+                             f + ": /nodes/1/params/enabled = \"yes\". Expected true or false (stage test.params, node p).",
+                             f + ": /nodes/1/params/gain = 11. Violated constraint: gain <= 10 (stage test.params, node p).",
+                             f + ": /nodes/1/params/mode = \"slow\". Expected one of \"fast\", \"exact\" (stage test.params, node p)."));
+}
+
+TEST_F(GraphTest, ParameterArrayItemsCheckedByTheSchemaValidator) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"weights": [1, "x"]}},
+    {"id": "sink", "stage": "test.sink"}], "edges": ["src.out -> p.in", "p.out -> sink.in"]})");
+  ASSERT_EQ(p.size(), 1u);
+  EXPECT_EQ(p[0].rfind(file("g.json") + ": /nodes/1/params/weights = [1,\"x\"]. Violated constraint at [1]: ", 0), 0u) << p[0];
+}
+
+TEST_F(GraphTest, UnknownParameterSuggestsNearest) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"thetta": 1}}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.out -> p.in", "p.out -> sink.in"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") +
+                             ": /nodes/1/params/thetta: unknown parameter 'thetta' of stage test.params; did you mean 'theta'? (node p)"));
+}
+
+TEST_F(GraphTest, UnknownPortNamesThePortsThereAre) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.output -> sink.in"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") +
+                             ": /edges/0/from: node 'src' (stage test.source) has no output port 'output'; did you mean 'out'? (outputs: out)"));
+}
+
+TEST_F(GraphTest, TypeMismatchBetweenEdgeEnds) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "o", "stage": "test.other_sink"}],
+    "edges": ["src.out -> o.in"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /edges/0: type mismatch: src.out sends TestValue but o.in expects OtherValue"));
+}
+
+TEST_F(GraphTest, RequiredInputLeftUnconnected) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "sink", "stage": "test.sink"}]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /nodes/1: input 'in' of node 'sink' (stage test.sink) is not connected"));
+}
+
+TEST_F(GraphTest, OptionalInputMayStayUnconnected) {
+  EXPECT_NO_THROW(load("g.json", kChain));  // test.params has an optional "aux" input
+}
+
+TEST_F(GraphTest, CycleIsNamed) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "a", "stage": "test.params"}, {"id": "b", "stage": "test.params"}],
+    "edges": ["src.out -> a.in", "a.out -> b.in", "b.out -> a.aux"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": the graph has a cycle: a -> b -> a"));
+}
+
+TEST_F(GraphTest, DuplicateNodeId) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "src", "stage": "test.source"}]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /nodes/1/id: duplicate node id 'src' (first defined at /nodes/0)"));
+}
+
+TEST_F(GraphTest, MissingFiles) {
+  const auto p = problems("g.json", R"({"rig": "nowhere.json", "nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"data": "missing.csv"}}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.out -> p.in", "p.out -> sink.in"]})");
+  const std::string d = dir_.path().string();
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /rig: file not found: " + d + "/nowhere.json",
+                             file("g.json") + ": /nodes/1/params/data: file not found: " + d +
+                                 "/missing.csv (parameter 'data' of node p)"));
+}
+
+TEST_F(GraphTest, MissingExtendsFile) {
+  const auto p = problems("g.json", R"({"extends": "base.json"})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /extends: file not found: " + dir_.path().string() + "/base.json"));
+}
+
+TEST_F(GraphTest, UnknownNodeInEdge) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.out -> snk.in"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /edges/0/to: no node 'snk'; did you mean 'sink'?",
+                             file("g.json") + ": /nodes/1: input 'in' of node 'sink' (stage test.sink) is not connected"));
+}
+
+TEST_F(GraphTest, FailedEdgeDoesNotAlsoReportItsInputUnconnected) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.nope -> sink.in"]})");
+  ASSERT_EQ(p.size(), 1u);
+}
+
+TEST_F(GraphTest, InputConnectedTwice) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "a", "stage": "test.source"}, {"id": "b", "stage": "test.source"},
+    {"id": "sink", "stage": "test.sink"}], "edges": ["a.out -> sink.in", "b.out -> sink.in"]})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /edges/1/to: input sink.in is already connected (by " + file("g.json") + " /edges/0)"));
+}
+
+TEST_F(GraphTest, UnknownTopLevelField) {
+  const auto p = problems("g.json", R"({"node": []})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /node: unknown field 'node'; did you mean 'nodes'?"));
+}
+
+TEST_F(GraphTest, GraphWithoutSource) {
+  const auto p = problems("g.json", R"({"nodes": []})");
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": the graph has no source node (a stage without inputs, such as capture.simulator)"));
+}
+
+TEST_F(GraphTest, ThreeMistakesReportedTogether) {
+  const auto p = problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"theta": 0}}, {"id": "x", "stage": "test.nope"},
+    {"id": "sink", "stage": "test.sink"}], "edges": ["src.out -> p.in", "p.outt -> sink.in"]})");
+  ASSERT_EQ(p.size(), 3u);
+  EXPECT_NE(p[0].find("/nodes/1/params/theta = 0. Violated constraint: theta > 0"), std::string::npos);
+  EXPECT_NE(p[1].find("/nodes/2/stage: no stage 'test.nope'"), std::string::npos);
+  EXPECT_NE(p[2].find("/edges/1/from: node 'p' (stage test.params) has no output port 'outt'"), std::string::npos);
+}
+
+// --- per-camera expansion ------------------------------------------------------------------------
+
+constexpr const char* kCameraGraph = R"({
+  "rig": "rig3.json",
+  "nodes": [{"id": "src", "stage": "test.camera_source"}, {"id": "join", "stage": "test.join"},
+            {"id": "sink", "stage": "test.sink"}],
+  "per_camera": {
+    "nodes": [{"id": "pass_${camera}", "stage": "test.pass", "params": {"jitter_us": 0}}],
+    "edges": ["src.out -> pass_${camera}.in", "pass_${camera}.out -> join.in"]
+  },
+  "edges": ["join.out -> sink.in"]
+})";
+
+TEST_F(GraphTest, PerCameraChainIsInstantiatedForEachCamera) {
+  Graph g = load("g.json", kCameraGraph);
+  EXPECT_EQ(g.nodes.size(), 6u);
+  for (const char* id : {"pass_k0", "pass_k1", "pass_k2"}) {
+    const int i = g.find(id);
+    ASSERT_GE(i, 0) << id;
+    EXPECT_EQ(g.nodes[static_cast<std::size_t>(i)].template_id, "pass_${camera}");
+  }
+  EXPECT_EQ(g.nodes[static_cast<std::size_t>(g.find("pass_k2"))].camera, 2);
+  // 3 edges in, 3 into the join, 1 to the sink; the join's slot for camera 1 comes from pass_k1.
+  EXPECT_EQ(g.edges.size(), 7u);
+  bool found = false;
+  for (const auto& e : g.edges)
+    if (e.to_label == "join.in[k1]") {
+      EXPECT_EQ(e.from_label, "pass_k1.out");
+      found = true;
+    }
+  EXPECT_TRUE(found);
+}
+
+TEST_F(GraphTest, PerCameraNodeNeedsCameraInItsId) {
+  const auto p = problems("g.json", R"({"rig": "rig3.json", "nodes": [{"id": "src", "stage": "test.source"}],
+    "per_camera": {"nodes": [{"id": "pass", "stage": "test.pass"}], "edges": ["src.out -> pass.in"]}})");
+  ASSERT_GE(p.size(), 1u);
+  EXPECT_EQ(p[0], file("g.json") + ": /per_camera/nodes/0/id: per-camera node id 'pass' must contain ${camera} so that each camera's copy has its own id");
+}
+
+TEST_F(GraphTest, ExtendsOverridesStageAndParamsAndSetOverridesFromCommandLine) {
+  dir_.write("base.json", kChain);
+  Graph g = load("variant.json", R"({"extends": "base.json", "nodes": [{"id": "p", "params": {"gain": 2}}]})",
+                 {"p.theta=0.25", "p.mode=exact"});
+  const auto& p = g.nodes[static_cast<std::size_t>(g.find("p"))].params;
+  EXPECT_DOUBLE_EQ(p["gain"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(p["theta"].get<double>(), 0.25);
+  EXPECT_EQ(p["mode"], "exact");
+}
+
+TEST_F(GraphTest, SetStageSwapsTheStageAndBadSetIsReported) {
+  dir_.write("base.json", kChain);
+  const auto p = problems("v.json", R"({"extends": "base.json"})", {"p.theta=-2", "q.theta=1"});
+  EXPECT_THAT(p, ElementsAre("command line: --set p.theta = -2. Violated constraint: theta > 0 (stage test.params, node p).",
+                             "command line: --set q.theta: no node 'q'; did you mean 'p'?"));
+  // Swapping the stage keeps the node's parameters, which the new stage must accept.
+  EXPECT_THAT(problems("v2.json", R"({"extends": "base.json"})", {"p.stage=test.pass"}),
+              ElementsAre(file("base.json") + ": /nodes/1/params/theta: unknown parameter 'theta' of stage test.pass (node p)"));
+  Graph g = load("v3.json", R"({"extends": "base.json", "nodes": [{"id": "p", "params": {"theta": null}}]})", {"p.stage=test.pass"});
+  EXPECT_EQ(g.nodes[static_cast<std::size_t>(g.find("p"))].stage, "test.pass");
+}
+
+TEST_F(GraphTest, RelativePathsResolveAgainstTheDefiningFile) {
+  dir_.write("sub/data.csv", "x\n");
+  dir_.write("sub/base.json", R"({"nodes": [{"id": "src", "stage": "test.source"},
+    {"id": "p", "stage": "test.params", "params": {"data": "data.csv"}}, {"id": "sink", "stage": "test.sink"}],
+    "edges": ["src.out -> p.in", "p.out -> sink.in"]})");
+  Graph g = load("top.json", R"({"extends": "sub/base.json"})");
+  EXPECT_EQ(g.nodes[static_cast<std::size_t>(g.find("p"))].params["data"], (dir_.path() / "sub" / "data.csv").string());
+}
+
+TEST_F(GraphTest, RemovingANodeRemovesItsEdges) {
+  dir_.write("base.json", kChain);
+  const auto p = problems("v.json", R"({"extends": "base.json", "nodes": [{"id": "p", "remove": true}],
+    "edges": ["src.out -> sink.in"]})");
+  EXPECT_TRUE(p.empty()) << (p.empty() ? "" : p[0]);
+}
+
+TEST_F(GraphTest, DotListsNodesAndCameraClusters) {
+  Graph g = load("g.json", kCameraGraph);
+  const std::string dot = to_dot(g);
+  EXPECT_NE(dot.find("subgraph \"cluster_k1\""), std::string::npos);
+  EXPECT_NE(dot.find("\"pass_k1\" -> \"join\" [label=\"out -> in[k1]\""), std::string::npos) << dot;
+}
+
+}  // namespace
+}  // namespace rgbdflow::testing

@@ -1,0 +1,128 @@
+// The fused pipeline against the separate steps, for Kinect raw input and for TUM-style
+// registered 16-bit depth.
+#include <rgbdflow/depth/depth_pipeline.hpp>
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace rgbdflow::depth {
+namespace {
+
+CameraSpec kinect_camera() {
+  CameraSpec c;
+  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
+  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
+  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
+  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003};
+  return c;
+}
+
+cv::Mat random_raw(std::mt19937& rng, int lo, int hi) {
+  std::uniform_int_distribution<int> level(lo, hi), hole(0, 9);
+  cv::Mat raw(480, 640, CV_16UC1);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u)
+      raw.at<std::uint16_t>(v, u) = hole(rng) == 0 ? 2047 : static_cast<std::uint16_t>(level(rng));
+  return raw;
+}
+
+cv::Mat random_colour(std::mt19937& rng) {
+  cv::Mat c(480, 640, CV_8UC3);
+  cv::randu(c, 0, 256);
+  (void)rng;
+  return c;
+}
+
+double max_abs_diff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
+
+TEST(DepthPipeline, FusedEqualsSeparateStepsKinect) {
+  const CameraSpec cam = kinect_camera();
+  DepthPipeline fused(cam);
+  const DepthLut lut = DepthLut::kinect(cam.disparity, cam.correction, {});
+  TemporalDepthFilter filter(640, 480);
+  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb);
+  std::mt19937 rng(11);
+  const cv::Mat base = random_raw(rng, 600, 1030);  // includes levels outside 0.8-4.5 m
+  for (int k = 0; k < 4; ++k) {
+    cv::Mat raw = base.clone();
+    if (k == 3) raw = random_raw(rng, 600, 1030);  // every pixel moves: resets
+    const cv::Mat colour = random_colour(rng);
+    fused.process(raw, colour);
+    cv::Mat depth, filtered, xyz, registered;
+    lut.apply(raw, depth);
+    filter.update(depth, filtered);
+    back_project(filtered, cam.ir, xyz);
+    reg.apply(filtered, colour, registered);
+    EXPECT_LE(max_abs_diff(fused.depth(), filtered), 1e-6) << "frame " << k;
+    EXPECT_LE(max_abs_diff(fused.xyz(), xyz), 1e-6) << "frame " << k;
+    EXPECT_EQ(max_abs_diff(fused.colour(), registered), 0.0) << "frame " << k;
+  }
+  // Non-trivial content: some valid depth, some registered colour.
+  EXPECT_GT(cv::countNonZero(fused.depth()), 100000);
+  EXPECT_GT(cv::countNonZero(fused.colour().reshape(1)), 100000);
+}
+
+TEST(DepthPipeline, StepsSwitchOffAndOutputsAreSelectable) {
+  const CameraSpec cam = kinect_camera();
+  DepthPipelineOptions o;
+  o.lut.validity = false;
+  o.lut.correction = false;
+  o.temporal_filter = false;
+  o.outputs = kOutputXyz;
+  DepthPipeline fused(cam, o);
+  std::mt19937 rng(5);
+  const cv::Mat raw = random_raw(rng, 0, 1089);
+  fused.process(raw, cv::Mat());
+  EXPECT_TRUE(fused.depth().empty());
+  EXPECT_TRUE(fused.colour().empty());
+  // Raw levels straight to metres: z = 348 / (1090 - kd), then x = (u - cx) z / fx.
+  for (int v = 0; v < 480; v += 37)
+    for (int u = 0; u < 640; u += 41) {
+      const int kd = raw.at<std::uint16_t>(v, u);
+      const double z = kd == 2047 ? 0.0 : 348.0 / (1090.0 - kd);
+      const cv::Vec3f p = fused.xyz().at<cv::Vec3f>(v, u);
+      ASSERT_NEAR(p[2], z, 1e-5 * std::max(1.0, z));
+      ASSERT_NEAR(p[0], (u - 339.31) * z / 594.21, 1e-5 * std::max(1.0, z));
+    }
+}
+
+TEST(DepthPipeline, TumRegisteredDepthEqualsSeparateSteps) {
+  CameraSpec cam;
+  cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
+  cam.depth_registered = true;
+  cam.depth_scale = 5000.0;
+  DepthPipeline fused(cam);
+  const DepthLut lut = DepthLut::scaled(5000.0, {}, {});
+  TemporalDepthFilter filter(640, 480);
+  const ColourRegistration reg(cam.rgb, cam.rgb, {}, true);
+  std::mt19937 rng(2);
+  const cv::Mat raw = random_raw(rng, 0, 30000);  // 2047 here is 0.41 m: invalid by range
+  const cv::Mat colour = random_colour(rng);
+  fused.process(raw, colour);
+  cv::Mat depth, xyz, registered;
+  lut.apply(raw, depth);
+  filter.update(depth, depth);
+  back_project(depth, cam.rgb, xyz);
+  reg.apply(depth, colour, registered);
+  EXPECT_LE(max_abs_diff(fused.depth(), depth), 1e-6);
+  EXPECT_LE(max_abs_diff(fused.xyz(), xyz), 1e-6);
+  EXPECT_EQ(max_abs_diff(fused.colour(), registered), 0.0);
+  // Identity registration: colour of the same pixel where depth is valid.
+  for (int v = 0; v < 480; v += 13)
+    for (int u = 0; u < 640; u += 17) {
+      const int d = raw.at<std::uint16_t>(v, u);
+      const bool valid = d >= 4000 && d <= 22500;  // 0.8-4.5 m at 5000 per metre
+      ASSERT_EQ(fused.colour().at<cv::Vec3b>(v, u), valid ? colour.at<cv::Vec3b>(v, u) : cv::Vec3b(0, 0, 0));
+    }
+}
+
+TEST(DepthPipeline, RejectsWrongInput) {
+  DepthPipeline p(kinect_camera());
+  EXPECT_THROW(p.process(cv::Mat(480, 640, CV_32FC1), cv::Mat(480, 640, CV_8UC3)), std::invalid_argument);
+  EXPECT_THROW(p.process(cv::Mat(480, 640, CV_16UC1), cv::Mat(240, 320, CV_8UC3)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rgbdflow::depth

@@ -1,0 +1,103 @@
+// Back-projection and colour registration against hand-computed pixels, pinning the
+// convention p_rgb = R p_ir + T of ir_to_rgb (ALGORITHMS.md 2).
+#include <rgbdflow/depth/projection.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace rgbdflow::depth {
+namespace {
+
+const Intrinsics kIr{640, 480, 500.0, 500.0, 320.0, 240.0};
+const Intrinsics kRgb{640, 480, 520.0, 510.0, 330.0, 250.0};
+
+// Registered colour at depth pixel (u, v) = 400, 300, depth 2 m: the IR point is
+// p = (80 * 2 / 500, 60 * 2 / 500, 2) = (0.32, 0.24, 2).
+struct Case {
+  RigidTransform ir_to_rgb;
+  int u_rgb, v_rgb;  // by hand, below
+};
+
+cv::Vec3b registered_at_400_300(const RigidTransform& t, int u_rgb, int v_rgb) {
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(0));
+  depth.at<float>(300, 400) = 2.0f;
+  cv::Mat colour(480, 640, CV_8UC3, cv::Scalar(10, 20, 30));
+  colour.at<cv::Vec3b>(v_rgb, u_rgb) = cv::Vec3b(200, 100, 50);
+  const ColourRegistration reg(kIr, kRgb, t);
+  cv::Mat out;
+  reg.apply(depth, colour, out);
+  EXPECT_EQ(out.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));  // no depth: black
+  return out.at<cv::Vec3b>(300, 400);
+}
+
+TEST(ColourRegistration, TranslationWithBothSignsLandsOnTheHandComputedPixel) {
+  // R = I, T = (0.025, -0.01, 0.05): p' = (0.345, 0.23, 2.05);
+  // u' = 520 * 0.345 / 2.05 + 330 = 417.51 -> 418, v' = 510 * 0.23 / 2.05 + 250 = 307.22 -> 307.
+  RigidTransform t;
+  t.T = {0.025, -0.01, 0.05};
+  EXPECT_EQ(registered_at_400_300(t, 418, 307), cv::Vec3b(200, 100, 50));
+  // T = (-0.03, 0.02, -0.04): p' = (0.29, 0.26, 1.96);
+  // u' = 520 * 0.29 / 1.96 + 330 = 406.94 -> 407, v' = 510 * 0.26 / 1.96 + 250 = 317.65 -> 318.
+  t.T = {-0.03, 0.02, -0.04};
+  EXPECT_EQ(registered_at_400_300(t, 407, 318), cv::Vec3b(200, 100, 50));
+  // The inverse convention p = R^T (p' - T) would land elsewhere (u' = 520 * 0.35 / 2.04 + 330
+  // = 419.2): that pixel must not be the one sampled.
+  EXPECT_NE(registered_at_400_300(t, 419, 302), cv::Vec3b(200, 100, 50));
+}
+
+TEST(ColourRegistration, NonIdentityRotation) {
+  // R about z by a = 0.1 rad: x' = c 0.32 - s 0.24 + 0.025, y' = s 0.32 + c 0.24 - 0.01, z' = 2.05
+  // with c = 0.99500417, s = 0.09983342: x' = 0.31944, y' = 0.26075;
+  // u' = 520 * 0.31944 / 2.05 + 330 = 411.03 -> 411, v' = 510 * 0.26075 / 2.05 + 250 = 314.87 -> 315.
+  const double a = 0.1, c = std::cos(a), s = std::sin(a);
+  RigidTransform t;
+  t.R << c, -s, 0, s, c, 0, 0, 0, 1;
+  t.T = {0.025, -0.01, 0.05};
+  EXPECT_EQ(registered_at_400_300(t, 411, 315), cv::Vec3b(200, 100, 50));
+  // R^T instead of R: x' = 0.36137, u' = 421.7: not sampled.
+  EXPECT_NE(registered_at_400_300(t, 422, 309), cv::Vec3b(200, 100, 50));
+}
+
+TEST(ColourRegistration, OutsideAndBehindAreBlack) {
+  RigidTransform t;
+  t.T = {2.0, 0.0, 0.0};  // shifts every point far to the right
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(1.0));
+  cv::Mat colour(480, 640, CV_8UC3, cv::Scalar(1, 2, 3));
+  cv::Mat out;
+  ColourRegistration(kIr, kRgb, t).apply(depth, colour, out);
+  EXPECT_EQ(cv::countNonZero(out.reshape(1)), 0);
+  t.T = {0.0, 0.0, -5.0};  // behind the RGB camera
+  ColourRegistration(kIr, kRgb, t).apply(depth, colour, out);
+  EXPECT_EQ(cv::countNonZero(out.reshape(1)), 0);
+}
+
+TEST(BackProject, RoundTripThroughProjection) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> z(0.5f, 5.0f);
+  cv::Mat depth(480, 640, CV_32FC1);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) depth.at<float>(v, u) = z(rng);
+  depth.at<float>(5, 5) = 0.0f;
+  cv::Mat xyz;
+  back_project(depth, kIr, xyz);
+  ASSERT_EQ(xyz.type(), CV_32FC3);
+  EXPECT_EQ(xyz.at<cv::Vec3f>(5, 5), cv::Vec3f(0, 0, 0));
+  // Hand: pixel (400, 300) at z: x = 80 z / 500, y = 60 z / 500.
+  const float z0 = depth.at<float>(300, 400);
+  EXPECT_NEAR(xyz.at<cv::Vec3f>(300, 400)[0], 0.16 * z0, 1e-6);
+  EXPECT_NEAR(xyz.at<cv::Vec3f>(300, 400)[1], 0.12 * z0, 1e-6);
+  double worst = 0;
+  for (int v = 0; v < 480; v += 7)
+    for (int u = 0; u < 640; u += 5) {
+      if (u == 5 && v == 5) continue;
+      const cv::Vec3f p = xyz.at<cv::Vec3f>(v, u);
+      const Eigen::Vector2d px = kIr.project({p[0], p[1], p[2]});
+      worst = std::max({worst, std::abs(px.x() - u), std::abs(px.y() - v)});
+    }
+  EXPECT_LT(worst, 1e-3);
+}
+
+}  // namespace
+}  // namespace rgbdflow::depth
