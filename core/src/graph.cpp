@@ -604,7 +604,7 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
       if (fp < 0 || tp < 0) break;
       const PortSpec& op = fn.info->outputs[static_cast<std::size_t>(fp)];
       const PortSpec& ip = tn.info->inputs[static_cast<std::size_t>(tp)];
-      if (op.type != ip.type) {
+      if (op.type != ip.type && ip.type != kAnyType) {
         ep_problem("", fmt::format("type mismatch: {}.{} sends {} but {}.{} expects {}", fn.id, op.name, op.type, tn.id, ip.name, ip.type));
         break;
       }

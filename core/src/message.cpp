@@ -7,6 +7,7 @@
 namespace rgbdflow {
 
 Message::~Message() = default;
+nlohmann::json Message::fields() const { return nlohmann::json::object(); }
 
 // ---------------------------------------------------------------------------------------------
 // Archive primitives.
@@ -125,6 +126,7 @@ void GroundTruth::write_payload(BinaryWriter& w) const {
   w.put_matrix(orientation.coeffs());
   w.put<double>(yaw);
   for (const auto& m : markers) put_vec3(w, m);
+  w.put<std::uint64_t>(visible_mask);
 }
 std::shared_ptr<Message> GroundTruth::read_payload(BinaryReader& r) {
   auto g = std::make_shared<GroundTruth>();
@@ -134,6 +136,7 @@ std::shared_ptr<Message> GroundTruth::read_payload(BinaryReader& r) {
   g->orientation.coeffs() = r.get_matrix<Eigen::Vector4d>();
   g->yaw = r.get<double>();
   for (auto& m : g->markers) m = get_vec3(r);
+  g->visible_mask = r.get<std::uint64_t>();
   return g;
 }
 
@@ -254,6 +257,76 @@ std::shared_ptr<Message> FusedEstimate::read_payload(BinaryReader& r) {
   f->cameras_used = r.get<std::int32_t>();
   f->truth = get_truth(r);
   return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// fields(): flat scalar views for CSV sinks.
+
+namespace {
+void put3(nlohmann::json& j, const std::string& prefix, const Eigen::Vector3d& v) {
+  j[prefix + "x"] = v.x();
+  j[prefix + "y"] = v.y();
+  j[prefix + "z"] = v.z();
+}
+void put_truth_fields(nlohmann::json& j, const std::shared_ptr<const GroundTruth>& t) {
+  j["truth_valid"] = t && t->valid;
+  put3(j, "truth_", t ? t->position : Eigen::Vector3d::Zero());
+}
+}  // namespace
+
+nlohmann::json GroundTruth::fields() const {
+  nlohmann::json j = {{"valid", valid}, {"yaw", yaw}, {"visible_mask", visible_mask}};
+  put3(j, "", position);
+  put3(j, "v", velocity);
+  for (int i = 0; i < 3; ++i) put3(j, "m" + std::to_string(i) + "_", markers[static_cast<std::size_t>(i)]);
+  return j;
+}
+nlohmann::json RgbdFrame::fields() const {
+  nlohmann::json j = {{"delivered", delivered}, {"width", depth.cols}, {"height", depth.rows},
+                      {"valid_pixels", depth.empty() ? 0 : cv::countNonZero(depth_kind == DepthKind::kRawDisparity ? (depth < 2047) : (depth > 0))}};
+  put_truth_fields(j, truth);
+  return j;
+}
+nlohmann::json DepthFrame::fields() const {
+  nlohmann::json j = {{"valid", valid}, {"valid_pixels", depth.empty() ? 0 : cv::countNonZero(depth > 0)}};
+  put_truth_fields(j, truth);
+  return j;
+}
+nlohmann::json PoseMeasurement::fields() const {
+  nlohmann::json j = {{"valid", valid}};
+  put3(j, "", position);
+  put3(j, "heading_", rotation.col(0));
+  for (std::size_t i = 0; i < 3; ++i) {
+    const std::string k = "m" + std::to_string(i) + "_";
+    const Marker m = i < markers.size() ? markers[i] : Marker{};
+    j[k + "valid"] = m.valid;
+    j[k + "u"] = m.centroid.x();
+    j[k + "v"] = m.centroid.y();
+    j[k + "area"] = m.area;
+    put3(j, k, m.point);
+  }
+  put_truth_fields(j, truth);
+  return j;
+}
+nlohmann::json TrackEstimate::fields() const {
+  nlohmann::json j = {{"valid", valid}, {"measured", measured}, {"distance", distance}};
+  const char* names[] = {"x", "y", "z", "vx", "vy", "vz"};
+  for (int i = 0; i < 6; ++i) j[names[i]] = x(i);
+  for (int i = 0; i < 3; ++i) j[std::string("p_") + names[i] + names[i]] = P(i, i);
+  put3(j, "meas_", measurement);
+  j["k_trace"] = K.trace();
+  put_truth_fields(j, truth);
+  return j;
+}
+nlohmann::json FusedEstimate::fields() const {
+  nlohmann::json j = {{"valid", valid}, {"cameras_used", cameras_used}};
+  put3(j, "", position);
+  j["p_xx"] = P(0, 0);
+  j["p_yy"] = P(1, 1);
+  j["p_zz"] = P(2, 2);
+  for (std::size_t i = 0; i < weights.size(); ++i) j["weight_" + std::to_string(i)] = weights[i];
+  put_truth_fields(j, truth);
+  return j;
 }
 
 }  // namespace rgbdflow

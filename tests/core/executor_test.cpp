@@ -116,8 +116,12 @@ TEST_F(ExecutorTest, DropTickGoesOn) {
   EXPECT_EQ(o.sink_ticks.size(), 399u);
   EXPECT_EQ(std::count(o.sink_ticks.begin(), o.sink_ticks.end(), 57u), 0);
   for (const auto& n : r.nodes) {
-    if (n.id == "b") EXPECT_EQ(n.drops, 1u);
-    if (n.id == "sink") EXPECT_EQ(n.skipped, 1u);
+    if (n.id == "b") {
+      EXPECT_EQ(n.drops, 1u);
+    }
+    if (n.id == "sink") {
+      EXPECT_EQ(n.skipped, 1u);
+    }
   }
 }
 

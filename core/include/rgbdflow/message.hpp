@@ -11,6 +11,8 @@
 #include <rgbdflow/export.hpp>
 #include <rgbdflow/serialize.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -31,7 +33,13 @@ struct RGBDFLOW_API Message {
   virtual std::string_view type_name() const = 0;
   // Appends the payload (not the header fields) to the archive.
   virtual void write_payload(BinaryWriter& w) const = 0;
+  // The message's scalar fields as a flat JSON object (numbers and booleans; images are left
+  // out), for CSV sinks and logs. Keys are stable column names, e.g. "x", "p_xx", "weight_k0".
+  virtual nlohmann::json fields() const;
 };
+
+// Port type that accepts any message type (generic sinks such as io.csv).
+inline constexpr const char* kAnyType = "*";
 
 using MessagePtr = std::shared_ptr<const Message>;
 

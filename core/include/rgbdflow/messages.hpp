@@ -31,9 +31,11 @@ struct RGBDFLOW_API GroundTruth final : MessageOf<GroundTruth> {
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // robot body -> world
   double yaw = 0.0;
   std::array<Eigen::Vector3d, 3> markers{};    // [0] is the front marker
+  std::uint64_t visible_mask = 0;              // bit c: camera c sees all three markers (simulator)
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);
+  nlohmann::json fields() const override;
 };
 
 // One camera's capture at one tick.
@@ -53,6 +55,7 @@ struct RGBDFLOW_API RgbdFrame final : MessageOf<RgbdFrame> {
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);
+  nlohmann::json fields() const override;
 };
 
 // Depth after validity, correction and temporal filtering, with its 3D points and the colour
@@ -67,6 +70,7 @@ struct RGBDFLOW_API DepthFrame final : MessageOf<DepthFrame> {
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);
+  nlohmann::json fields() const override;
 };
 
 struct Marker {
@@ -87,6 +91,7 @@ struct RGBDFLOW_API PoseMeasurement final : MessageOf<PoseMeasurement> {
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);
+  nlohmann::json fields() const override;
 };
 
 // One camera's filtered track (camera frame).
@@ -104,6 +109,7 @@ struct RGBDFLOW_API TrackEstimate final : MessageOf<TrackEstimate> {
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);
+  nlohmann::json fields() const override;
 };
 
 // The fused estimate of all cameras (world frame).
@@ -119,6 +125,7 @@ struct RGBDFLOW_API FusedEstimate final : MessageOf<FusedEstimate> {
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);
+  nlohmann::json fields() const override;
 };
 
 }  // namespace rgbdflow

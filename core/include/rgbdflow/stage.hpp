@@ -116,6 +116,11 @@ struct RGBDFLOW_API StageInfo {
     inputs.push_back({std::move(port), T::kTypeName, std::move(description), PortMultiplicity::kPerCamera, true});
     return *this;
   }
+  // An input of any message type (generic sinks).
+  StageInfo& any_input(std::string port, std::string description = {}) {
+    inputs.push_back({std::move(port), kAnyType, std::move(description)});
+    return *this;
+  }
   template <typename T>
   StageInfo& output(std::string port, std::string description = {}) {
     outputs.push_back({std::move(port), T::kTypeName, std::move(description)});
