@@ -30,6 +30,9 @@ set(RGBDFLOW_COMPONENTS "all" CACHE STRING "Subset of components to build ('all'
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
+# Installed binaries find librgbdflow next to them (bin/../lib; plugins: lib/rgbdflow/plugins/../..).
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR};$ORIGIN/../..")
+
 include(RgbdflowHelpers)
 include(RgbdflowPlugin)
 

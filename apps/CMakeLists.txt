@@ -4,6 +4,7 @@ add_executable(rgbdflow
   rgbdflow/main.cpp
   rgbdflow/graph_commands.cpp
   rgbdflow/tool_commands.cpp)
-target_link_libraries(rgbdflow PRIVATE rgbdflow_core CLI11::CLI11 spdlog::spdlog fmt::fmt)
+target_link_libraries(rgbdflow PRIVATE rgbdflow_core rgbdflow_filters_algo rgbdflow_depth_algo
+  CLI11::CLI11 spdlog::spdlog fmt::fmt)
 rgbdflow_warnings(rgbdflow)
 install(TARGETS rgbdflow RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

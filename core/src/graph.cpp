@@ -513,6 +513,8 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
       } else {
         node.info = &entry->info;
         node.params = validate_params(entry->info, params, node.id, origins, node.origin, problems);
+        // Defaults may name the camera too ("track_${camera}.csv").
+        if (spec.per_camera) node.params = substitute_json(node.params, cam, static_cast<int>(c));
         // Input paths: absolute, and they must exist.
         for (const auto& [k, schema] : entry->info.params_schema["properties"].items()) {
           if (!schema.value("x-input-path", false) || !node.params.contains(k) || !node.params[k].is_string()) continue;

@@ -1,0 +1,3 @@
+add_executable(rgbdflow_bench_framework framework_bench.cpp)
+target_link_libraries(rgbdflow_bench_framework PRIVATE rgbdflow_core benchmark::benchmark)
+rgbdflow_warnings(rgbdflow_bench_framework)

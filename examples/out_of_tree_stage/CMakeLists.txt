@@ -1,0 +1,7 @@
+# An rgbdflow stage plugin built outside the source tree, against the installed SDK:
+#   cmake -S . -B build -DCMAKE_PREFIX_PATH=/where/rgbdflow/is/installed && cmake --build build
+#   rgbdflow run graph.json --plugin-dir build
+cmake_minimum_required(VERSION 3.25)
+project(valid_pixels_stage LANGUAGES CXX)
+find_package(rgbdflow REQUIRED)
+rgbdflow_add_plugin(example_valid_pixels SOURCES valid_pixels_stage.cpp)

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Installs rgbdflow from the build tree into a temporary prefix, builds the example stage of
+# examples/out_of_tree_stage against the installed package (find_package(rgbdflow)), and runs it
+# in a graph with the installed CLI. Arguments: SOURCE_DIR BUILD_DIR.
+set -euo pipefail
+src="$1"; build="$2"
+tmp="$(mktemp -d)"; trap 'rm -rf "$tmp"' EXIT
+cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
+cmake -S "$src/examples/out_of_tree_stage" -B "$tmp/example" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+      -DCMAKE_PREFIX_PATH="$tmp/prefix" >/dev/null
+cmake --build "$tmp/example" >/dev/null
+cp "$src/examples/out_of_tree_stage/graph.json" "$tmp/graph.json"
+cp "$src/graphs/rigs/single.json" "$tmp/rig.json"
+# The installed CLI finds the installed plugins by itself; the example comes from --plugin-dir.
+"$tmp/prefix/bin/rgbdflow" --plugin-dir "$tmp/example" plugins example | grep -q "example.valid_pixels"
+"$tmp/prefix/bin/rgbdflow" --plugin-dir "$tmp/example" run "$tmp/graph.json" --out "$tmp/out" -q
+csv="$tmp/out/valid_pixels_k0.csv"
+lines=$(wc -l < "$csv")
+[ "$lines" -eq 6 ] || { echo "expected a header and 5 rows in $csv, got $lines lines"; cat "$csv"; exit 1; }
+# Every simulated frame of the single-camera rig has most pixels valid (room walls in range).
+awk -F, 'NR > 1 && ($4 < 0.5 || $4 > 1.0) { print "implausible valid fraction: " $0; bad = 1 } END { exit bad }' "$csv"
+echo "out-of-tree plugin: ok"
