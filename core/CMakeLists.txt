@@ -11,7 +11,7 @@ add_library(rgbdflow_core SHARED
   src/rig.cpp
   src/stage.cpp)
 add_library(rgbdflow::core ALIAS rgbdflow_core)
-set_target_properties(rgbdflow_core PROPERTIES OUTPUT_NAME rgbdflow VERSION ${PROJECT_VERSION} SOVERSION 0
+set_target_properties(rgbdflow_core PROPERTIES OUTPUT_NAME rgbdflow EXPORT_NAME core VERSION ${PROJECT_VERSION} SOVERSION 0
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(rgbdflow_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -119,9 +119,12 @@ struct AblateArgs {
   std::vector<std::string> sets;
 };
 
+// A value of an eval.accuracy result file ({"results": {"k0": {"rms_x": ...}, "fused": {...}}});
+// NaN where the series or value is missing (null: no estimate at all).
 double metric(const json& accuracy, const std::string& series, const std::string& key) {
-  if (!accuracy.contains(series) || !accuracy[series].contains(key)) return std::nan("");
-  return accuracy[series][key].get<double>();
+  const json& r = accuracy.contains("results") ? accuracy["results"] : json::object();
+  if (!r.contains(series) || !r[series].contains(key) || !r[series][key].is_number()) return std::nan("");
+  return r[series][key].get<double>();
 }
 
 std::string cell(double v, int decimals) { return std::isnan(v) ? "-" : fmt::format("{:.{}f}", v, decimals); }
@@ -198,9 +201,9 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
       std::vector<std::string> cams;
       for (const auto& row : t["rows"]) {
         const std::string src = row[1];
-        if (accuracy.count(src))
-          for (const auto& [k, v] : accuracy[src].items())
-            if (k != "fused" && k != "label" && k != "ticks" && std::find(cams.begin(), cams.end(), k) == cams.end()) cams.push_back(k);
+        if (accuracy.count(src) && accuracy[src].contains("results"))
+          for (const auto& [k, v] : accuracy[src]["results"].items())
+            if (k != "fused") cams.push_back(k);
         break;
       }
       md += fmt::format("| {} | {} |\n|---|{}\n", t.value("header", "series"), fmt::join(cams, " | "),

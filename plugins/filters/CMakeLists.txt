@@ -10,6 +10,17 @@ rgbdflow_add_library(rgbdflow_filters_algo
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 target_include_directories(rgbdflow_filters_algo PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 
-# Stage adapters (written later, in this folder): filters.robust_hinf wraps RobustHinfFilter
-# (built by make_robust_hinf_params), filters.kalman wraps KalmanFilter, filters.none passes the
-# measurement through; the CLI command `rgbdflow filter-replay` calls run_filter_replay.
+# rgbdflow_filters_track: one camera's track (initialisation, gating, coasting, noise model,
+# output convention) over those filters, and the grid-search tuning; no framework types. The
+# stages and the tuning run the same code.
+add_library(rgbdflow_filters_track STATIC src/track_filter.cpp src/tuning.cpp)
+target_include_directories(rgbdflow_filters_track PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(rgbdflow_filters_track PUBLIC rgbdflow_filters_algo)
+rgbdflow_warnings(rgbdflow_filters_track)
+
+# Stage adapters: filters.robust_hinf, filters.kalman, filters.none.
+if(TARGET rgbdflow_core)
+  rgbdflow_add_plugin(rgbdflow-filters
+    SOURCES src/track_stage.cpp src/robust_hinf_stage.cpp src/kalman_stage.cpp src/none_stage.cpp
+    LIBS rgbdflow_filters_track spdlog::spdlog)
+endif()

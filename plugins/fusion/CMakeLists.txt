@@ -5,7 +5,10 @@ rgbdflow_add_library(rgbdflow_fusion_algo
   PUBLIC_LIBS Eigen3::Eigen)
 target_include_directories(rgbdflow_fusion_algo PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 
-# Stage adapters (written later, in this folder): fusion.covariance_intersection wraps
-# CovarianceIntersection (param "weights": one of the WeightRule names, which also covers the
-# naive and nearest_camera baselines); the per-camera estimates are moved into the world frame
-# with transform_to_world before fusion.
+# Stage adapters: fusion.ci (param "rule"), fusion.naive, fusion.nearest_camera; the per-camera
+# estimates are moved into the world frame with transform_to_world before fusion.
+if(TARGET rgbdflow_core)
+  rgbdflow_add_plugin(rgbdflow-fusion
+    SOURCES src/fusion_stage.cpp src/ci_stage.cpp src/naive_stage.cpp src/nearest_camera_stage.cpp
+    LIBS rgbdflow_fusion_algo)
+endif()

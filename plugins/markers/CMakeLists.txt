@@ -8,8 +8,8 @@ rgbdflow_add_library(rgbdflow_markers_algo
   PUBLIC_LIBS Eigen3::Eigen ${OpenCV_LIBS})
 target_include_directories(rgbdflow_markers_algo PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 
-# Stages that will wrap these classes (plugins/markers stage adapters, written later):
-#   markers.threshold / markers.blobs -> threshold_hsv, BlobDetector (debug views, ablations)
-#   markers.detect (triangle mode: MarkerSet + PoseMeasurement; single_blob param)
-#                                     -> MarkerDetector (window from the tracker's prediction
-#                                        via MarkerDetector::window_around)
+# The stage (plugin rgbdflow-markers): markers.detect over MarkerDetector, with a search window
+# predicted from the last detections.
+if(TARGET rgbdflow_core)
+  rgbdflow_add_plugin(rgbdflow-markers SOURCES src/detect_stage.cpp LIBS rgbdflow_markers_algo spdlog::spdlog fmt::fmt)
+endif()

@@ -32,6 +32,11 @@ void DepthPipeline::reset_filter() {
 }
 
 void DepthPipeline::process(const cv::Mat& raw, const cv::Mat& colour) {
+  process_into(raw, colour, depth_, xyz_, colour_);
+}
+
+void DepthPipeline::process_into(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth_out,
+                                 cv::Mat& xyz_out, cv::Mat& colour_out) {
   if (raw.type() != CV_16UC1 || raw.cols != grid_.width || raw.rows != grid_.height)
     throw std::invalid_argument("depth pipeline: raw depth must be CV_16UC1 of " +
                                 std::to_string(grid_.width) + "x" + std::to_string(grid_.height));
@@ -43,6 +48,10 @@ void DepthPipeline::process(const cv::Mat& raw, const cv::Mat& colour) {
                                 std::to_string(registration_.rgb_height()));
   const bool want_depth = options_.outputs & kOutputDepth;
   const bool want_xyz = options_.outputs & kOutputXyz;
+  const cv::Size size(grid_.width, grid_.height);
+  if (want_depth) depth_out.create(size, CV_32FC1);
+  if (want_xyz) xyz_out.create(size, CV_32FC3);
+  if (want_colour) colour_out.create(size, CV_8UC3);
   const int w = grid_.width;
   const float* table = lut_.data();
   const std::uint32_t last = lut_.last_index();
@@ -50,15 +59,16 @@ void DepthPipeline::process(const cv::Mat& raw, const cv::Mat& colour) {
   // One pass per row: LUT -> filter -> xyz -> registration indices -> gather, the row staying
   // in L1 between the steps.
   for (int v = 0; v < grid_.height; ++v) {
-    float* z = want_depth ? depth_.ptr<float>(v) : row_depth_.data();
+    float* z = want_depth ? depth_out.ptr<float>(v) : row_depth_.data();
     detail::lut_row(raw.ptr<std::uint16_t>(v), table, last, z, w);
     if (filter_)
       detail::kalman_row(z, filter_->state_mut().ptr<float>(v), filter_->variance_mut().ptr<float>(v),
                          z, filter_->coefficients(), w);
-    if (want_xyz) detail::back_project_row(z, rays_.ax.data(), rays_.by[v], xyz_.ptr<float>(v), w);
+    if (want_xyz) detail::back_project_row(z, rays_.ax.data(), rays_.by[v], xyz_out.ptr<float>(v), w);
     if (want_colour) {
       registration_.row_indices(v, z, row_index_.data());
-      detail::gather_row(colour.data, row_index_.data(), colour_.ptr<std::uint8_t>(v), w);
+      detail::gather_row(colour.data, row_index_.data(), colour_out.ptr<std::uint8_t>(v), w,
+                         registration_.rgb_width() * registration_.rgb_height() - 1);
     }
   }
 }

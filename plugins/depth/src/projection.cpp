@@ -65,7 +65,7 @@ void ColourRegistration::apply(const cv::Mat& depth, const cv::Mat& colour, cv::
   std::vector<int> index(w_);  // one row; the fused pipeline keeps its own
   for (int v = 0; v < h_; ++v) {
     row_indices(v, depth.ptr<float>(v), index.data());
-    detail::gather_row(colour.data, index.data(), out.ptr<std::uint8_t>(v), w_);
+    detail::gather_row(colour.data, index.data(), out.ptr<std::uint8_t>(v), w_, rgb_w_ * rgb_h_ - 1);
   }
 }
 

@@ -23,6 +23,30 @@ void check_range(const HsvRange& r) {
 
 }  // namespace
 
+// Replaces b.centroid by the centroid of the convex hull of label l's pixels: the hull of the
+// leftmost and rightmost pixel of each row (window-local labels, stats s).
+void BlobDetector::hull_centroid(const cv::Mat& labels, int l, const int* s, Blob& b) {
+  points_.clear();
+  const int x0 = s[cv::CC_STAT_LEFT], y0 = s[cv::CC_STAT_TOP];
+  for (int v = y0; v < y0 + s[cv::CC_STAT_HEIGHT]; ++v) {
+    const int* row = labels.ptr<int>(v);
+    int lo = -1, hi = -1;
+    for (int u = x0; u < x0 + s[cv::CC_STAT_WIDTH]; ++u)
+      if (row[u] == l) {
+        if (lo < 0) lo = u;
+        hi = u;
+      }
+    if (lo < 0) continue;
+    points_.emplace_back(lo, v);
+    if (hi != lo) points_.emplace_back(hi, v);
+  }
+  if (points_.size() < 3) return;
+  cv::convexHull(points_, hull_);
+  const cv::Moments m = cv::moments(hull_);
+  if (!(m.m00 > 0.0)) return;  // collinear pixels: keep the mask's centroid
+  b.centroid = {m.m10 / m.m00 + window_.x, m.m01 / m.m00 + window_.y};
+}
+
 void threshold_hsv(const cv::Mat& bgr, const HsvRange& r, cv::Mat& hsv, cv::Mat& mask) {
   check_range(r);
   if (bgr.type() != CV_8UC3) throw std::invalid_argument("threshold_hsv: colour must be CV_8UC3");
@@ -46,17 +70,20 @@ void threshold_hsv(const cv::Mat& bgr, const HsvRange& r, cv::Mat& hsv, cv::Mat&
 BlobDetector::BlobDetector(const HsvRange& range, const BlobFilter& filter)
     : range_(range), filter_(filter) {
   check_range(range);
-  if (filter.kernel_size < 0 || !(filter.min_area >= 0) || !(filter.max_area >= filter.min_area) ||
+  if (filter.kernel_size < 0 || filter.close_size < 0 || !(filter.min_area >= 0) || !(filter.max_area >= filter.min_area) ||
       !(filter.min_fill >= 0 && filter.min_fill <= 1) || !(filter.max_aspect >= 1))
     throw std::invalid_argument(
-        "blob filter: kernel_size = " + std::to_string(filter.kernel_size) + ", min_area = " +
+        "blob filter: kernel_size = " + std::to_string(filter.kernel_size) + ", close_size = " +
+        std::to_string(filter.close_size) + ", min_area = " +
         std::to_string(filter.min_area) + ", max_area = " + std::to_string(filter.max_area) +
         ", min_fill = " + std::to_string(filter.min_fill) + ", max_aspect = " +
         std::to_string(filter.max_aspect) +
-        ". Violated constraint: kernel_size >= 0, 0 <= min_area <= max_area, 0 <= min_fill <= 1, "
+        ". Violated constraint: kernel_size >= 0, close_size >= 0, 0 <= min_area <= max_area, 0 <= min_fill <= 1, "
         "max_aspect >= 1");
   if (filter.kernel_size > 1)
     kernel_ = cv::getStructuringElement(cv::MORPH_RECT, {filter.kernel_size, filter.kernel_size});
+  if (filter.close_size > 1)
+    close_kernel_ = cv::getStructuringElement(cv::MORPH_RECT, {filter.close_size, filter.close_size});
   blobs_.reserve(64);
 }
 
@@ -66,6 +93,7 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
     hsv_.create(bgr.size(), CV_8UC3);
     mask_.create(bgr.size(), CV_8UC1);
     opened_.create(bgr.size(), CV_8UC1);
+    closed_.create(bgr.size(), CV_8UC1);
     labels_.create(bgr.size(), CV_32SC1);
   }
   const cv::Rect full(0, 0, bgr.cols, bgr.rows);
@@ -74,12 +102,19 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
   if (window_.area() == 0) return blobs_;
 
   // Views into the full-size buffers: OpenCV writes into them without reallocating.
-  cv::Mat hsv = hsv_(window_), mask = mask_(window_), opened = opened_(window_);
+  cv::Mat hsv = hsv_(window_), mask = mask_(window_), opened = opened_(window_), closed = closed_(window_);
   cv::Mat labels = labels_(window_);
   threshold_hsv(bgr(window_), range_, hsv, mask);
-  cv::Mat& binary = kernel_.empty() ? mask : opened;
-  if (!kernel_.empty()) cv::morphologyEx(mask, opened, cv::MORPH_OPEN, kernel_);
-  const int n = cv::connectedComponentsWithStats(binary, labels, stats_, centroids_, 8, CV_32S,
+  cv::Mat* binary = &mask;
+  if (!kernel_.empty()) {
+    cv::morphologyEx(mask, opened, cv::MORPH_OPEN, kernel_);
+    binary = &opened;
+  }
+  if (!close_kernel_.empty()) {
+    cv::morphologyEx(*binary, closed, cv::MORPH_CLOSE, close_kernel_);
+    binary = &closed;
+  }
+  const int n = cv::connectedComponentsWithStats(*binary, labels, stats_, centroids_, 8, CV_32S,
                                                  cv::CCL_BBDT);
   for (int l = 1; l < n; ++l) {
     const int* s = stats_.ptr<int>(l);
@@ -95,6 +130,7 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
     b.area = area;
     b.box = cv::Rect(s[cv::CC_STAT_LEFT] + window_.x, s[cv::CC_STAT_TOP] + window_.y, w, h);
     b.label = l;
+    if (filter_.hull_centroid) hull_centroid(labels, l, s, b);
     blobs_.push_back(b);
   }
   std::sort(blobs_.begin(), blobs_.end(), [](const Blob& a, const Blob& b) { return a.area > b.area; });

@@ -6,3 +6,12 @@ rgbdflow_add_test(rgbdflow_filters_algo_test
     filter_replay_test.cpp
     alloc_counter.cpp
   LIBS rgbdflow_filters_algo)
+
+# Stage tests (filters.robust_hinf / kalman / none through the built plugin) and the tuning.
+if(TARGET rgbdflow-filters)
+  rgbdflow_add_test(rgbdflow_filters_stage_test
+    SOURCES filter_stage_test.cpp tuning_stage_test.cpp
+    LIBS rgbdflow_core rgbdflow_filters_track)
+  target_compile_definitions(rgbdflow_filters_stage_test PRIVATE RGBDFLOW_PLUGIN_DIR="${RGBDFLOW_PLUGIN_BUILD_DIR}")
+  add_dependencies(rgbdflow_filters_stage_test rgbdflow-filters)
+endif()

@@ -47,6 +47,12 @@ class DepthPipeline {
   // raw: CV_16UC1 on the depth grid; colour: CV_8UC3 of the RGB size (ignored, may be empty,
   // without kOutputColour). Throws std::invalid_argument on a size or type mismatch.
   void process(const cv::Mat& raw, const cv::Mat& colour);
+  // The same, writing into caller-owned images (a stage's buffer pool, so emitted messages own
+  // their pixels without a copy). Each requested output is (re)created only when its size or type
+  // differs; outputs not requested by the options are left untouched. The filter state and the
+  // member images of depth() / xyz() / colour() are not used for the outputs.
+  void process_into(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth_out, cv::Mat& xyz_out,
+                    cv::Mat& colour_out);
   void reset_filter();
 
   const cv::Mat& depth() const { return depth_; }
@@ -54,6 +60,7 @@ class DepthPipeline {
   const cv::Mat& colour() const { return colour_; }
   const Intrinsics& grid() const { return grid_; }
   const DepthLut& lut() const { return lut_; }
+  const DepthPipelineOptions& options() const { return options_; }
 
  private:
   DepthPipelineOptions options_;

@@ -2,7 +2,8 @@
 // ALGORITHMS.md 7).
 //
 // BGR -> HSV (OpenCV 8-bit: H = hue/2 in 0..179, S and V in 0..255), threshold, erode then
-// dilate (a morphological opening, removing specks smaller than the kernel), 8-connected
+// dilate (a morphological opening, removing specks smaller than the kernel), optionally a
+// closing (filling small holes), 8-connected
 // components with their moments: area m00, centroid (m10/m00, m01/m00) (eq. 15, on the binary
 // mask), bounding box. Blobs are accepted by area and shape (fill ratio of the box, aspect
 // ratio of the box), which rejects thin lines and ragged regions of similar colour.
@@ -37,6 +38,17 @@ struct BlobFilter {
   double max_area = 40000;
   double min_fill = 0.35;     // area / (box width * box height); a disc has 0.785
   double max_aspect = 3.0;    // max(w, h) / min(w, h) of the box
+  // (Added last so positional initialisers of the fields above keep their meaning.)
+  // Closing kernel applied after the opening (square, pixels; 0 or 1 = off). It fills the holes
+  // that pixels without depth leave in a blob (they register as black: IR interference drops
+  // 3 x 3 clusters), which otherwise shift the centroid by 1-8 px or split small markers.
+  int close_size = 0;
+  // Centroid of the blob's convex hull (polygon moments) instead of the mask's moments. Holes
+  // that pixels without depth bite into a small marker's rim (IR interference) pull the mask
+  // centroid by up to 2-3 px; the hull bridges them. A convex marker's hull is its outline, so
+  // the centroid of an intact blob barely changes (the hull through pixel centres is half a
+  // pixel smaller all round, symmetrically).
+  bool hull_centroid = false;
 };
 
 struct Blob {
@@ -62,12 +74,15 @@ class BlobDetector {
   const BlobFilter& filter() const { return filter_; }
 
  private:
+  void hull_centroid(const cv::Mat& labels, int label, const int* stats, Blob& b);
+
   HsvRange range_;
   BlobFilter filter_;
-  cv::Mat kernel_;
-  cv::Mat hsv_, mask_, opened_, labels_, stats_, centroids_;
+  cv::Mat kernel_, close_kernel_;
+  cv::Mat hsv_, mask_, opened_, closed_, labels_, stats_, centroids_;
   cv::Rect window_;
   std::vector<Blob> blobs_;
+  std::vector<cv::Point> points_, hull_;
 };
 
 }  // namespace rgbdflow::markers

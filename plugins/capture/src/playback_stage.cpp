@@ -1,0 +1,124 @@
+#include "playback_stage.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <spdlog/spdlog.h>
+
+namespace rgbdflow::capture {
+
+namespace fs = std::filesystem;
+
+StageInfo PlaybackStage::info() {
+  return StageInfo("capture.playback", "plays an rgbdflow recording or a TUM RGB-D sequence, cameras in step")
+      .per_camera_output<RgbdFrame>("frames", "recorded frames; delivered=false where the recording has none")
+      .output<GroundTruth>("truth", "recorded or interpolated ground truth (valid=false when unknown)")
+      .param("path", Param::string("").input_path().describe("recording folder (rig.json, frames.csv) or TUM sequence folder"))
+      .param("format", Param::string_enum({"auto", "rgbdflow", "tum"}, "auto").describe("recording format"))
+      .param("realtime", Param::boolean(false).describe("pace frames to their recorded stamps (also with --realtime)"))
+      .param("skip_corrupt", Param::boolean(false).describe("deliver corrupt frames as delivered=false and count them instead of failing"))
+      .stateful();
+}
+
+void PlaybackStage::configure(const nlohmann::json& params, const StageContext& ctx) {
+  node_ = ctx.node_id;
+  const std::string path_s = params["path"];
+  if (path_s.empty()) throw std::invalid_argument("parameter 'path' is required (a recording or TUM sequence folder)");
+  const fs::path path = ctx.resolve(path_s);
+  std::string format = params["format"];
+  if (format == "auto") {
+    if (fs::exists(path / "rig.json")) format = "rgbdflow";
+    else if (TumSequence::looks_like(path)) format = "tum";
+    else throw std::invalid_argument(fmt::format("{} is neither an rgbdflow recording (rig.json) nor a TUM sequence (rgb.txt, depth.txt)", path.string()));
+  }
+  skip_corrupt_ = params["skip_corrupt"];
+  realtime_ = params["realtime"].get<bool>() || ctx.realtime;
+  const Rig& rig = *ctx.rig;
+  if (rig.cameras.empty()) throw std::invalid_argument("capture.playback needs a rig with cameras (set the graph's \"rig\")");
+  if (format == "rgbdflow") {
+    recording_ = std::make_unique<RecordingReader>(path);
+    std::vector<std::string> recorded;
+    for (const auto& c : recording_->rig().cameras) recorded.push_back(c.id);
+    for (const auto& c : rig.cameras) {
+      const int r = recording_->rig().index_of(c.id);
+      if (r < 0)
+        throw std::invalid_argument(fmt::format("camera '{}' of the rig is not in the recording {} (recorded: {})", c.id,
+                                                path.string(), fmt::join(recorded, ", ")));
+      camera_map_.push_back(r);
+    }
+    count_ = recording_->ticks().size();
+    if (count_) first_stamp_ = recording_->stamp(0);
+  } else {
+    if (rig.cameras.size() != 1)
+      throw std::invalid_argument(fmt::format("a TUM sequence has one camera; the rig has {} (use graphs/rigs/tum_fr1.json)", rig.cameras.size()));
+    tum_ = std::make_unique<TumSequence>(path);
+    if (rig.cameras[0].depth_scale > 0) tum_depth_scale_ = rig.cameras[0].depth_scale;
+    count_ = tum_->frames().size();
+    if (count_) first_stamp_ = tum_->frames()[0].stamp;
+  }
+}
+
+void PlaybackStage::load_tum(std::size_t i, RgbdFrame& f, const std::string& what) const {
+  const TumFrame& tf = tum_->frames()[i];
+  f.depth_kind = RgbdFrame::DepthKind::kMillimetreLike;
+  f.depth_scale = tum_depth_scale_;
+  f.registered = true;
+  f.depth = read_image_checked(tf.depth_file, CV_16UC1, 0, 0, what);
+  f.bgr = read_image_checked(tf.rgb_file, CV_8UC3, f.depth.cols, f.depth.rows, what);
+  f.delivered = true;
+}
+
+void PlaybackStage::process(StageIO& io) {
+  const std::size_t i = io.tick();
+  next_.store(i + 1);
+  const std::size_t ncam = io.camera_count();
+  if (i >= count_) {
+    // Beyond the recording (only when asked for more ticks than frames_available()).
+    for (std::size_t c = 0; c < ncam; ++c) io.emit(0, c, std::make_shared<RgbdFrame>());
+    io.emit(1, std::make_shared<GroundTruth>());
+    return;
+  }
+  std::shared_ptr<const GroundTruth> truth;
+  double stamp = 0.0;
+  if (recording_) {
+    stamp = recording_->stamp(i);
+    truth = recording_->truth(i);
+  } else {
+    stamp = tum_->frames()[i].stamp;
+    auto gt = std::make_shared<GroundTruth>(tum_->truth_at(stamp));
+    truth = std::move(gt);
+  }
+  if (realtime_) pacer_.wait(stamp - first_stamp_);
+  for (std::size_t c = 0; c < ncam; ++c) {
+    auto f = std::make_shared<RgbdFrame>();
+    f->stamp = stamp;
+    f->truth = truth;
+    try {
+      if (recording_) {
+        recording_->load(i, camera_map_[c], *f);
+      } else {
+        load_tum(i, *f, fmt::format("frame {} (stamp {:.6f})", i, stamp));
+      }
+    } catch (const CorruptFrame& e) {
+      if (!skip_corrupt_) throw;
+      spdlog::warn("{}: {}; delivered=false", node_, e.what());
+      ++corrupt_;
+      f->delivered = false;
+      f->depth.release();
+      f->bgr.release();
+    }
+    io.emit(0, c, std::move(f));
+  }
+  auto out = std::make_shared<GroundTruth>(*truth);
+  out->stamp = stamp;
+  io.emit(1, std::move(out));
+}
+
+void PlaybackStage::finish() {
+  if (corrupt_) spdlog::warn("{}: {} corrupt frame(s) skipped (delivered=false)", node_, corrupt_);
+}
+
+RGBDFLOW_REGISTER_STAGE(PlaybackStage);
+
+}  // namespace rgbdflow::capture

@@ -1,0 +1,55 @@
+// capture.simulator: the built-in multi-Kinect simulator with ground truth (DESIGN.md "The
+// simulator"; rgbdflow/capture/sim/simulator.hpp), rendering every camera of the graph's rig.
+// Inputs:  none (source)
+// Outputs: frames  RgbdFrame per camera  raw 11-bit disparity (CV_16UC1, 2047 = none) on the IR
+//                                        grid, BGR on the RGB grid, stamp = tick / fps,
+//                                        delivered = false on dropout ticks, truth attached
+//          truth   GroundTruth           robot pose, velocity, markers (world frame), visible_mask
+//                                        bit c = camera c sees all three markers
+// Params:  seed            integer >= 0, default 1       noise, start point and speed phase
+//          motion          subcircular|figure_eight|flying, default subcircular
+//          fps             number > 0, default 30        tick rate
+//          light_schedule  boolean, default true          room light off in
+//          light_off_start_s / light_off_end_s  13.5 / 16.5 s  [start, end)
+//          dropouts        array of {camera, from_tick, ticks}, default []
+//          parallel        boolean, default true          cameras rendered with tbb
+//          calibration_csv string, default ""            written at configure into the output
+//                                        folder: (raw, true depth) pairs of every rig camera
+//          copy_frames     boolean, default false         copy each frame instead of handing out
+//                                        pooled buffers (for measurement)
+// Frames are emitted without copying: the simulator renders into a pool of frame sets, and a set
+// is rendered into again only once every message holding its images has been released (cv::Mat
+// reference counts back to 1), so emitted messages stay immutable.
+// Example: {"id": "sim", "stage": "capture.simulator", "params": {"seed": 3, "motion": "figure_eight"}}
+#pragma once
+
+#include "pacing.hpp"
+
+#include <rgbdflow/capture/sim/simulator.hpp>
+#include <rgbdflow/messages.hpp>
+#include <rgbdflow/stage.hpp>
+
+#include <memory>
+#include <vector>
+
+namespace rgbdflow::capture {
+
+class SimulatorStage final : public Stage {
+ public:
+  static StageInfo info();
+  void configure(const nlohmann::json& params, const StageContext& ctx) override;
+  void process(StageIO& io) override;
+
+  std::size_t pool_size() const { return pool_.size(); }
+
+ private:
+  std::vector<sim::SimFrame>& free_slot();
+
+  std::unique_ptr<sim::MultiKinectSimulator> sim_;
+  std::vector<std::vector<sim::SimFrame>> pool_;
+  bool copy_frames_ = false;
+  bool realtime_ = false;
+  Pacer pacer_;
+};
+
+}  // namespace rgbdflow::capture

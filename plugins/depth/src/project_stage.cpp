@@ -1,0 +1,103 @@
+// depth.project: back-projection of depth to camera-frame points and colour registration onto
+// the depth grid (paper eqs. 7-11, with the RGB camera's own intrinsics; projection.hpp). The
+// depth grid is the IR camera's for Kinect raw data and the colour camera's for registered depth
+// (TUM), where registration is the identity. Nearest-pixel colour; black where depth is invalid
+// or the point projects outside the colour image.
+// Inputs:  depth  DepthFrame  depth, m (0 = none)
+//          frame  RgbdFrame   (optional) the camera frame whose colour is registered
+// Outputs: depth  DepthFrame  depth (shared, not copied), xyz, bgr (empty without `frame` or
+//                             with registration off)
+// Params:  registration  bool, default true
+// Example: {"id": "proj_${camera}", "stage": "depth.project"}
+#include "depth_kernels.hpp"
+#include "depth_stage_util.hpp"
+
+#include <rgbdflow/depth/projection.hpp>
+#include <rgbdflow/plugin.hpp>
+
+#include <memory>
+#include <optional>
+
+namespace rgbdflow::depth {
+namespace {
+
+class ProjectStage final : public Stage {
+ public:
+  static StageInfo info() {
+    return StageInfo("depth.project", "back-project depth to xyz and register the colour onto the depth grid")
+        .input<DepthFrame>("depth", "depth, m (0 = none)")
+        .optional_input<RgbdFrame>("frame", "the camera frame whose colour is registered")
+        .output<DepthFrame>("depth", "depth with xyz and registered bgr")
+        .param("registration", Param::boolean(true).describe("register the colour onto the depth grid"))
+        .stateful();  // serial: owns image pools
+  }
+
+  void configure(const nlohmann::json& p, const StageContext& ctx) override {
+    camera_ = stage::camera_of(ctx);
+    registration_ = p.at("registration").get<bool>();
+  }
+
+  void process(StageIO& io) override {
+    const auto in = io.input<DepthFrame>(0);
+    const auto frame = io.input<RgbdFrame>(1);
+    auto out = std::make_shared<DepthFrame>();
+    if (in) {
+      out->stamp = in->stamp;
+      out->truth = in->truth;
+    }
+    if (!in || !in->valid || in->depth.empty()) {
+      io.emit(0, std::move(out));
+      return;
+    }
+    const bool registered = frame ? frame->registered : camera_.depth_registered;
+    CameraSpec cam = frame ? stage::camera_for_frame(camera_, *frame) : camera_;
+    cam.depth_registered = registered;
+    const Intrinsics& grid = registered ? cam.rgb : cam.ir;
+    if (grid.width != in->depth.cols || grid.height != in->depth.rows)
+      throw std::invalid_argument("depth.project: depth is " + std::to_string(in->depth.cols) + "x" +
+                                  std::to_string(in->depth.rows) + ", the camera's depth grid " +
+                                  std::to_string(grid.width) + "x" + std::to_string(grid.height));
+    const bool colour = registration_ && frame && frame->delivered && !frame->bgr.empty();
+    if (colour && (frame->bgr.type() != CV_8UC3 || !frame->bgr.isContinuous()))
+      throw std::invalid_argument("depth.project: colour must be a continuous CV_8UC3 image");
+    if (!rays_ || registered != built_registered_ || (colour && !registration_for(cam))) {
+      rays_.emplace(grid);
+      registration_map_.emplace(grid, cam.rgb, cam.ir_to_rgb, registered);
+      built_registered_ = registered;
+      index_.assign(grid.width, -1);
+    }
+    const cv::Mat& depth = in->depth;
+    out->depth = depth;
+    out->xyz = xyz_pool_.acquire(depth.size(), CV_32FC3);
+    if (colour) out->bgr = bgr_pool_.acquire(depth.size(), CV_8UC3);
+    for (int v = 0; v < depth.rows; ++v) {
+      const float* z = depth.ptr<float>(v);
+      detail::back_project_row(z, rays_->ax.data(), rays_->by[v], out->xyz.ptr<float>(v), depth.cols);
+      if (colour) {
+        registration_map_->row_indices(v, z, index_.data());
+        detail::gather_row(frame->bgr.data, index_.data(), out->bgr.ptr<std::uint8_t>(v), depth.cols,
+                           frame->bgr.cols * frame->bgr.rows - 1);
+      }
+    }
+    out->valid = true;
+    io.emit(0, std::move(out));
+  }
+
+ private:
+  bool registration_for(const CameraSpec& cam) const {
+    return registration_map_ && registration_map_->rgb_width() == cam.rgb.width &&
+           registration_map_->rgb_height() == cam.rgb.height;
+  }
+
+  CameraSpec camera_;
+  bool registration_ = true, built_registered_ = false;
+  std::optional<RayTable> rays_;
+  std::optional<ColourRegistration> registration_map_;
+  std::vector<int> index_;
+  stage::MatPool xyz_pool_, bgr_pool_;
+};
+
+RGBDFLOW_REGISTER_STAGE(ProjectStage);
+
+}  // namespace
+}  // namespace rgbdflow::depth

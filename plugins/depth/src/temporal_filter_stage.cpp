@@ -1,0 +1,65 @@
+// depth.temporal_filter: per-pixel temporal Kalman filter on depth (paper eqs. 2-6 with the
+// process noise, measurement variance from the noise model and innovation gate of
+// ALGORITHMS.md 3). Static surfaces are smoothed (about 3.8x lower temporal std with the
+// defaults); a pixel whose measurement leaves the gate, or turns invalid, resets to it, so moving
+// surfaces are followed at once. The state (z, P) per pixel lives in the stage; a tick without a
+// frame keeps it.
+// Inputs:  depth  DepthFrame  depth, m (0 = none)
+// Outputs: depth  DepthFrame  filtered depth (xyz, bgr dropped: they would be stale)
+// Params:  q_abs 0 m^2, q_rel 0.02, gate_sigma 3, sigma_coeff 1.425e-3 /m,
+//          noise_model quantisation_aware|axial   (temporal_filter.hpp)
+// Example: {"id": "tkf_${camera}", "stage": "depth.temporal_filter", "params": {"q_rel": 0.02}}
+#include "depth_stage_util.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+#include <memory>
+#include <optional>
+
+namespace rgbdflow::depth {
+namespace {
+
+class TemporalFilterStage final : public Stage {
+ public:
+  static StageInfo info() {
+    StageInfo info("depth.temporal_filter",
+                   "per-pixel temporal Kalman filter on depth with process noise and innovation gate");
+    info.input<DepthFrame>("depth", "depth, m (0 = none)")
+        .output<DepthFrame>("depth", "filtered depth, m");
+    stage::add_filter_params(info);
+    return info.stateful();
+  }
+
+  void configure(const nlohmann::json& p, const StageContext& ctx) override {
+    const CameraSpec cam = stage::camera_of(ctx);
+    options_ = stage::filter_options(p, &cam);
+    KalmanCoefficients::from(options_);  // checks the options now
+  }
+
+  void process(StageIO& io) override {
+    const auto in = io.input<DepthFrame>(0);
+    auto out = std::make_shared<DepthFrame>();
+    if (in) {
+      out->stamp = in->stamp;
+      out->truth = in->truth;
+    }
+    if (in && in->valid && !in->depth.empty()) {
+      if (!filter_ || filter_->state().size() != in->depth.size())
+        filter_.emplace(in->depth.cols, in->depth.rows, options_);
+      out->depth = pool_.acquire(in->depth.size(), CV_32FC1);
+      filter_->update(in->depth, out->depth);
+      out->valid = true;
+    }
+    io.emit(0, std::move(out));
+  }
+
+ private:
+  TemporalFilterOptions options_;
+  std::optional<TemporalDepthFilter> filter_;
+  stage::MatPool pool_;
+};
+
+RGBDFLOW_REGISTER_STAGE(TemporalFilterStage);
+
+}  // namespace
+}  // namespace rgbdflow::depth

@@ -1,0 +1,79 @@
+// depth.validity: keeps depths inside the sensor's working range (ALGORITHMS.md 1: 0.8-4.5 m),
+// 0 elsewhere. Applied to the MEASURED depth (before depth.correction), as depth.pipeline does.
+// The bounds are turned into the smallest and largest measured level depth that pass (in
+// double precision, like the fused pipeline's table), so on measured depths the result equals
+// the pipeline's bit for bit; other depths are compared with those bounds.
+// Inputs:  depth  DepthFrame  depth (m, 0 = none)
+// Outputs: depth  DepthFrame  depth with out-of-range pixels set to 0 (xyz, bgr dropped)
+// Params:  min_depth  number > 0, default 0.8 m;  max_depth  number > 0, default 4.5 m
+// Example: {"id": "valid_${camera}", "stage": "depth.validity", "params": {"max_depth": 4.0}}
+#include "depth_stage_util.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+#include <limits>
+#include <memory>
+
+namespace rgbdflow::depth {
+namespace {
+
+class ValidityStage final : public Stage {
+ public:
+  static StageInfo info() {
+    return StageInfo("depth.validity", "zero depths outside [min_depth, max_depth] (the sensor's working range)")
+        .input<DepthFrame>("depth", "measured depth, m")
+        .output<DepthFrame>("depth", "depth inside the range, 0 elsewhere")
+        .param("min_depth", Param::number(0.8).exclusive_minimum(0).describe("lowest valid depth, m"))
+        .param("max_depth", Param::number(4.5).exclusive_minimum(0).describe("highest valid depth, m"))
+        .stateful();  // serial: owns an image pool
+  }
+
+  void configure(const nlohmann::json& p, const StageContext& ctx) override {
+    const double lo = p.at("min_depth").get<double>(), hi = p.at("max_depth").get<double>();
+    if (!(lo < hi))
+      throw std::invalid_argument("min_depth = " + std::to_string(lo) + ", max_depth = " + std::to_string(hi) +
+                                  ". Violated constraint: min_depth < max_depth");
+    // Float bounds that select exactly the levels whose double depth lies in [lo, hi].
+    const CameraSpec cam = stage::camera_of(ctx);
+    const stage::LevelMap levels(cam);
+    lo_ = std::numeric_limits<float>::infinity();
+    hi_ = 0.0f;
+    const auto table = levels.measured().table();
+    for (std::size_t l = 0; l < table.size(); ++l) {
+      const double z = cam.depth_scale > 0.0 ? l / cam.depth_scale : cam.disparity.depth(static_cast<int>(l));
+      if (!(table[l] > 0.0f) || z < lo || z > hi) continue;
+      lo_ = std::min(lo_, table[l]);
+      hi_ = std::max(hi_, table[l]);
+    }
+    if (!(lo_ <= hi_)) lo_ = static_cast<float>(lo), hi_ = static_cast<float>(hi);
+  }
+
+  void process(StageIO& io) override {
+    const auto in = io.input<DepthFrame>(0);
+    auto out = std::make_shared<DepthFrame>();
+    if (in) {
+      out->stamp = in->stamp;
+      out->truth = in->truth;
+    }
+    if (in && in->valid && !in->depth.empty()) {
+      out->depth = pool_.acquire(in->depth.size(), CV_32FC1);
+      const float lo = lo_, hi = hi_;
+      for (int v = 0; v < in->depth.rows; ++v) {
+        const float* z = in->depth.ptr<float>(v);
+        float* o = out->depth.ptr<float>(v);
+        for (int u = 0; u < in->depth.cols; ++u) o[u] = (z[u] >= lo) & (z[u] <= hi) ? z[u] : 0.0f;
+      }
+      out->valid = true;
+    }
+    io.emit(0, std::move(out));
+  }
+
+ private:
+  float lo_ = 0, hi_ = 0;
+  stage::MatPool pool_;
+};
+
+RGBDFLOW_REGISTER_STAGE(ValidityStage);
+
+}  // namespace
+}  // namespace rgbdflow::depth

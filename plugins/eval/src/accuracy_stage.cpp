@@ -1,0 +1,200 @@
+// eval.accuracy: accuracy against ground truth, per camera and fused (paper Tables 3-9;
+// ALGORITHMS.md 8).
+// Inputs:  fused     FusedEstimate, optional (world frame)
+//          estimates TrackEstimate per camera (camera frame; moved into the world with the rig's
+//                    calibrated camera_to_world before comparing)
+// Outputs: none; at finish accuracy_<label>.json and accuracy_<label>.md in the output folder.
+// Params:  label     string, default "run" (file names and table title)
+// Definitions (a tick counts when a message carries valid truth, taken from the fused input or
+//   else from the first camera's):
+//   error e = estimate - truth (world, m) on ticks where the estimate is valid;
+//   rms_x = sqrt(mean e_x^2) (same for y, z), rms_overall = sqrt(mean e_x^2 + mean e_y^2 +
+//   mean e_z^2) (the paper's "Overall (X,Y,Z)"), over those ticks (ticks_estimated);
+//   tracked_fraction = ticks with truth, some camera seeing all three markers (visible_mask != 0)
+//   and a valid estimate / ticks with truth and visible_mask != 0;
+//   per camera also tracked_fraction_own_view (denominator: ticks where that camera's bit is set);
+//   fused also tracked_fraction_all = ticks with a valid fused estimate / ticks with truth.
+//   Quantities without ticks are null in the JSON and "-" in the table.
+// Example: {"id": "accuracy", "stage": "eval.accuracy", "params": {"label": "rf"}}
+#include <rgbdflow/messages.hpp>
+#include <rgbdflow/plugin.hpp>
+#include <rgbdflow/stage.hpp>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace rgbdflow::eval {
+namespace {
+
+struct ErrorStats {
+  std::array<double, 3> sum_sq{0, 0, 0};
+  std::uint64_t n = 0;
+  std::uint64_t tracked_visible = 0;   // valid on a tick with visible_mask != 0
+  std::uint64_t tracked_own = 0;       // valid on a tick with this camera's bit set
+  std::uint64_t own_visible = 0;       // ticks with this camera's bit set
+  std::uint64_t valid_any = 0;         // valid on any tick with truth
+
+  void add(const Eigen::Vector3d& e) {
+    for (int i = 0; i < 3; ++i) sum_sq[i] += e(i) * e(i);
+    ++n;
+  }
+  double rms(int axis) const { return std::sqrt(sum_sq[axis] / static_cast<double>(n)); }
+  double overall() const {
+    return std::sqrt((sum_sq[0] + sum_sq[1] + sum_sq[2]) / static_cast<double>(n));
+  }
+};
+
+nlohmann::json ratio(std::uint64_t num, std::uint64_t den) {
+  return den > 0 ? nlohmann::json(static_cast<double>(num) / static_cast<double>(den)) : nlohmann::json();
+}
+
+}  // namespace
+
+class AccuracyStage final : public Stage {
+ public:
+  static StageInfo info() {
+    return StageInfo("eval.accuracy",
+                     "RMS error per axis and overall and tracked fraction vs ground truth, per camera and fused")
+        .optional_input<FusedEstimate>("fused", "fused estimate (world frame)")
+        .per_camera_input<TrackEstimate>("estimates", "each camera's track (camera frame)")
+        .param("label", Param::string("run").describe("names accuracy_<label>.json/.md and the table"))
+        .stateful();
+  }
+
+  void configure(const nlohmann::json& params, const StageContext& ctx) override {
+    label_ = params.at("label").get<std::string>();
+    if (label_.empty() || label_.find_first_of("/\\") != std::string::npos) {
+      throw std::invalid_argument("label = '" + label_ + "'. Violated constraint: a non-empty file name part");
+    }
+    rig_ = ctx.rig;
+    out_dir_ = ctx.output_dir;
+    cameras_.assign(rig_->cameras.size(), ErrorStats{});
+  }
+
+  void process(StageIO& io) override {
+    const auto fused = io.connected(0) ? io.input<FusedEstimate>(0) : nullptr;
+    if (fused) fused_connected_ = true;
+    std::shared_ptr<const GroundTruth> truth = fused ? fused->truth : nullptr;
+    const std::size_t n = cameras_.size();
+    for (std::size_t c = 0; c < n && !truth; ++c) {
+      if (!io.connected(1, c)) continue;
+      const auto e = io.input<TrackEstimate>(1, c);
+      if (e) truth = e->truth;
+    }
+    if (!truth || !truth->valid) return;
+    ++ticks_truth_;
+    const bool visible = truth->visible_mask != 0;
+    if (visible) ++ticks_visible_;
+    for (std::size_t c = 0; c < n; ++c) {
+      ErrorStats& s = cameras_[c];
+      const bool own = c < 64 && ((truth->visible_mask >> c) & 1u);
+      if (own) ++s.own_visible;
+      if (!io.connected(1, c)) continue;
+      const auto e = io.input<TrackEstimate>(1, c);
+      if (!e || !e->valid) continue;
+      const Eigen::Vector3d p = rig_->cameras[c].camera_to_world.apply(e->x.head<3>());
+      s.add(p - truth->position);
+      ++s.valid_any;
+      if (visible) ++s.tracked_visible;
+      if (own) ++s.tracked_own;
+    }
+    if (fused && fused->valid) {
+      fused_.add(fused->position - truth->position);
+      ++fused_.valid_any;
+      if (visible) ++fused_.tracked_visible;
+    }
+  }
+
+  void finish() override {
+    nlohmann::json j = {{"label", label_}, {"ticks_with_truth", ticks_truth_}, {"ticks_visible", ticks_visible_}};
+    nlohmann::json results = nlohmann::json::object();
+    std::vector<std::string> ids;
+    std::vector<const ErrorStats*> stats;
+    for (std::size_t c = 0; c < cameras_.size(); ++c) {
+      nlohmann::json r = entry(cameras_[c]);
+      r["tracked_fraction_own_view"] = ratio(cameras_[c].tracked_own, cameras_[c].own_visible);
+      results[rig_->cameras[c].id] = r;
+      ids.push_back(rig_->cameras[c].id);
+      stats.push_back(&cameras_[c]);
+    }
+    if (fused_connected_) {
+      nlohmann::json r = entry(fused_);
+      r["tracked_fraction_all"] = ratio(fused_.valid_any, ticks_truth_);
+      results["fused"] = r;
+      ids.push_back("fused");
+      stats.push_back(&fused_);
+    }
+    j["results"] = results;
+    const auto json_path = out_dir_ / ("accuracy_" + label_ + ".json");
+    std::ofstream(json_path) << j.dump(2) << "\n";
+    std::ofstream md(out_dir_ / ("accuracy_" + label_ + ".md"));
+    md << table(ids, stats);
+    if (ticks_truth_ == 0) spdlog::warn("eval.accuracy '{}': no tick carried ground truth", label_);
+    spdlog::info("eval.accuracy '{}': wrote {}", label_, json_path.string());
+  }
+
+ private:
+  nlohmann::json entry(const ErrorStats& s) const {
+    nlohmann::json r;
+    const auto num = [&](double v) { return s.n > 0 ? nlohmann::json(v) : nlohmann::json(); };
+    r["rms_x"] = num(s.n ? s.rms(0) : 0);
+    r["rms_y"] = num(s.n ? s.rms(1) : 0);
+    r["rms_z"] = num(s.n ? s.rms(2) : 0);
+    r["rms_overall"] = num(s.n ? s.overall() : 0);
+    r["ticks_estimated"] = s.n;
+    r["tracked_fraction"] = ratio(s.tracked_visible, ticks_visible_);
+    return r;
+  }
+
+  // The paper's Tables 3-6 in one: columns the Kinect ids (and fused), rows RMS X, Y, Z, Overall.
+  std::string table(const std::vector<std::string>& ids, const std::vector<const ErrorStats*>& stats) const {
+    std::string s = fmt::format("| {} RMS (m) |", label_);
+    std::string rule = "|---|";
+    for (const auto& id : ids) {
+      s += " " + id + " |";
+      rule += "---|";
+    }
+    s += "\n" + rule + "\n";
+    const char* names[] = {"X", "Y", "Z", "Overall (X,Y,Z)"};
+    for (int row = 0; row < 4; ++row) {
+      s += fmt::format("| {} |", names[row]);
+      for (const ErrorStats* st : stats) {
+        if (st->n == 0) {
+          s += " - |";
+        } else {
+          s += row < 3 ? fmt::format(" {:.4f} |", st->rms(row)) : fmt::format(" {:.6f} |", st->overall());
+        }
+      }
+      s += "\n";
+    }
+    s += "| ticks estimated |";
+    for (const ErrorStats* st : stats) s += fmt::format(" {} |", st->n);
+    s += "\n| tracked fraction |";
+    for (const ErrorStats* st : stats) {
+      s += ticks_visible_ > 0 ? fmt::format(" {:.3f} |", static_cast<double>(st->tracked_visible) / ticks_visible_)
+                              : std::string(" - |");
+    }
+    s += "\n";
+    s += fmt::format("\n{} ticks with ground truth, {} with the markers visible to some camera.\n",
+                     ticks_truth_, ticks_visible_);
+    return s;
+  }
+
+  std::string label_;
+  std::shared_ptr<const Rig> rig_;
+  std::filesystem::path out_dir_;
+  std::vector<ErrorStats> cameras_;
+  ErrorStats fused_;
+  bool fused_connected_ = false;
+  std::uint64_t ticks_truth_ = 0, ticks_visible_ = 0;
+};
+
+}  // namespace rgbdflow::eval
+
+RGBDFLOW_REGISTER_STAGE(rgbdflow::eval::AccuracyStage);

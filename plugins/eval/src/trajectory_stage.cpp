@@ -1,0 +1,178 @@
+// eval.trajectory: the fused trajectory and the ground truth as files and plots.
+// Inputs:  fused FusedEstimate (world frame; its truth pointer gives the ground truth)
+// Outputs: none; in the output folder:
+//            fused.tum         a line per tick with a valid fused estimate
+//            ground_truth.tum  a line per tick with valid truth
+//                              (TUM format `t tx ty tz qx qy qz qw`, %.9f, t = message stamp)
+//            trajectory.csv    tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,
+//                              truth_z,error_x,error_y,error_z,weight_<camera id>...
+//                              (error = fused - truth; "nan" where a value does not exist,
+//                              which breaks the plotted lines)
+//            cameras.dat       camera positions (camera_to_world T) and ids, for the plot
+//            trajectory.gp     the gnuplot script, run at finish when gnuplot is installed:
+//            trajectory_top.png  x-y from above: truth, fused, cameras labelled by id
+//            error_per_axis.png  error x, y, z (m) over time (s)
+// Params:  plots   bool, default true (run gnuplot at finish; without gnuplot: a warning)
+//          gnuplot string, default "gnuplot" (the program)
+// Example: {"id": "trajectory", "stage": "eval.trajectory"}
+#include <rgbdflow/messages.hpp>
+#include <rgbdflow/plugin.hpp>
+#include <rgbdflow/stage.hpp>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <string>
+
+namespace rgbdflow::eval {
+namespace {
+
+struct FileCloser {
+  void operator()(std::FILE* f) const {
+    if (f) std::fclose(f);
+  }
+};
+using File = std::unique_ptr<std::FILE, FileCloser>;
+
+File open_file(const std::filesystem::path& p) {
+  File f(std::fopen(p.c_str(), "w"));
+  if (!f) throw std::runtime_error("eval.trajectory: cannot write " + p.string());
+  return f;
+}
+
+// Single-quoted for /bin/sh.
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char ch : s) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+void tum_line(std::FILE* f, double t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  std::fprintf(f, "%.9f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t, p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
+}
+
+constexpr const char* kScript = R"gp(# gnuplot script written by eval.trajectory; run in this folder: gnuplot trajectory.gp
+if (strstrt(GPVAL_TERMINALS, "pngcairo") > 0) {
+  set terminal pngcairo size 900,800 font ",10"
+} else {
+  set terminal png size 900,800
+}
+set datafile separator ","
+set key outside bottom center horizontal
+set grid
+
+set output "trajectory_top.png"
+set title "Trajectory seen from above (world frame)"
+set xlabel "x (m)"
+set ylabel "y (m)"
+set size ratio -1
+plot "trajectory.csv" using 7:8 skip 1 with lines lw 2 lc rgb "#1b9e77" title "ground truth", \
+     "trajectory.csv" using ($6 == 1 ? $3 : NaN):4 skip 1 with points pt 7 ps 0.4 lc rgb "#d95f02" title "fused", \
+     "cameras.dat" using 1:2 with points pt 5 ps 1.5 lc rgb "#444444" title "cameras", \
+     "cameras.dat" using 1:2:4 with labels offset char 1.5,1 notitle
+unset output
+
+set output "error_per_axis.png"
+set size noratio
+set key inside top right vertical
+if (strstrt(GPVAL_TERMINALS, "pngcairo") > 0) {
+  set terminal pngcairo size 1000,500 font ",10"
+} else {
+  set terminal png size 1000,500
+}
+set title "Fused position error per axis (fused - ground truth)"
+set xlabel "time (s)"
+set ylabel "error (m)"
+plot "trajectory.csv" using 2:10 skip 1 with lines lc rgb "#e41a1c" title "x", \
+     "trajectory.csv" using 2:11 skip 1 with lines lc rgb "#377eb8" title "y", \
+     "trajectory.csv" using 2:12 skip 1 with lines lc rgb "#4daf4a" title "z"
+unset output
+)gp";
+
+}  // namespace
+
+class TrajectoryStage final : public Stage {
+ public:
+  static StageInfo info() {
+    return StageInfo("eval.trajectory",
+                     "fused and ground-truth trajectories as TUM files and CSV, with gnuplot plots")
+        .input<FusedEstimate>("fused", "fused estimate (world frame), truth attached")
+        .param("plots", Param::boolean(true).describe("run gnuplot at finish (a warning when it is missing)"))
+        .param("gnuplot", Param::string("gnuplot").describe("the gnuplot program"))
+        .stateful();
+  }
+
+  void configure(const nlohmann::json& params, const StageContext& ctx) override {
+    plots_ = params.at("plots").get<bool>();
+    gnuplot_ = params.at("gnuplot").get<std::string>();
+    dir_ = ctx.output_dir;
+    rig_ = ctx.rig;
+    fused_tum_ = open_file(dir_ / "fused.tum");
+    truth_tum_ = open_file(dir_ / "ground_truth.tum");
+    csv_ = open_file(dir_ / "trajectory.csv");
+    std::fprintf(csv_.get(), "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z");
+    for (const CameraSpec& c : rig_->cameras) std::fprintf(csv_.get(), ",weight_%s", c.id.c_str());
+    std::fprintf(csv_.get(), "\n");
+    File cams = open_file(dir_ / "cameras.dat");
+    std::fprintf(cams.get(), "# x,y,z,id: camera positions (camera_to_world T)\n");
+    for (const CameraSpec& c : rig_->cameras) {
+      const Eigen::Vector3d& t = c.camera_to_world.T;
+      std::fprintf(cams.get(), "%.6f,%.6f,%.6f,%s\n", t.x(), t.y(), t.z(), c.id.c_str());
+    }
+  }
+
+  void process(StageIO& io) override {
+    const auto f = io.input<FusedEstimate>(0);
+    if (!f) return;
+    const double t = f->stamp;
+    if (f->valid) tum_line(fused_tum_.get(), t, f->position, f->orientation);
+    const bool truth = f->truth && f->truth->valid;
+    if (truth) tum_line(truth_tum_.get(), t, f->truth->position, f->truth->orientation);
+    const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::nan(""));
+    const Eigen::Vector3d tp = truth ? f->truth->position : nan;
+    const Eigen::Vector3d err = truth && f->valid ? Eigen::Vector3d(f->position - tp) : nan;
+    std::FILE* c = csv_.get();
+    std::fprintf(c, "%llu,%.9f,%.9f,%.9f,%.9f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f",
+                 static_cast<unsigned long long>(f->tick), t, f->position.x(), f->position.y(), f->position.z(),
+                 f->valid ? 1 : 0, tp.x(), tp.y(), tp.z(), err.x(), err.y(), err.z());
+    for (std::size_t i = 0; i < rig_->cameras.size(); ++i) {
+      std::fprintf(c, ",%.6f", i < f->weights.size() ? f->weights[i] : 0.0);
+    }
+    std::fprintf(c, "\n");
+  }
+
+  void finish() override {
+    if (!csv_) return;
+    fused_tum_.reset();
+    truth_tum_.reset();
+    csv_.reset();
+    std::ofstream(dir_ / "trajectory.gp") << kScript;
+    if (!plots_) return;
+    if (std::system(("command -v " + shell_quote(gnuplot_) + " >/dev/null 2>&1").c_str()) != 0) {
+      spdlog::warn("eval.trajectory: '{}' not found; no plots (the data and trajectory.gp are in {})", gnuplot_,
+                   dir_.string());
+      return;
+    }
+    const std::string cmd = "cd " + shell_quote(dir_.string()) + " && " + shell_quote(gnuplot_) +
+                            " trajectory.gp > gnuplot.log 2>&1";
+    if (std::system(cmd.c_str()) != 0) {
+      spdlog::warn("eval.trajectory: gnuplot failed; see {}", (dir_ / "gnuplot.log").string());
+    }
+  }
+
+ private:
+  bool plots_ = true;
+  std::string gnuplot_;
+  std::filesystem::path dir_;
+  std::shared_ptr<const Rig> rig_;
+  File fused_tum_, truth_tum_, csv_;
+};
+
+}  // namespace rgbdflow::eval
+
+RGBDFLOW_REGISTER_STAGE(rgbdflow::eval::TrajectoryStage);

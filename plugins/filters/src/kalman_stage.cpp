@@ -1,0 +1,29 @@
+// filters.kalman: linear Kalman filter on the constant-velocity model (ALGORITHMS.md 5;
+// KalmanFilter, Joseph form), the baseline of the paper's KF rows, one track per camera.
+// Inputs:  pose     PoseMeasurement  camera frame; valid=false = no measurement this tick
+// Outputs: estimate TrackEstimate    filtered x_{k|k}, P_{k|k} (prediction while coasting;
+//                                    output=predicted: F x, F P F^T + Q); K = K_n, distance = Z_n
+// Params:  fps 30, accel_psd, noise depth_model|fixed, measurement_sigma, measurement_scale,
+//          axial_coefficient, lateral_px, sigma_floor, noise_update_ratio, init_position_sigma,
+//          init_velocity_sigma, max_coast 60, gate 8, output current|predicted (track_stage.cpp)
+// Track life, noise model and outputs: track_filter.hpp.
+// Example: {"id": "kf_${camera}", "stage": "filters.kalman", "params": {"accel_psd": 0.5}}
+#include "track_stage.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+namespace rgbdflow::filters {
+
+class KalmanStage final : public TrackStage {
+ public:
+  KalmanStage() : TrackStage(FilterKind::kKalman) {}
+  static StageInfo info() {
+    StageInfo i("filters.kalman", "linear Kalman filter on a constant-velocity model (baseline), per camera");
+    add_track_ports_and_params(i, false);
+    return i;
+  }
+};
+
+}  // namespace rgbdflow::filters
+
+RGBDFLOW_REGISTER_STAGE(rgbdflow::filters::KalmanStage);

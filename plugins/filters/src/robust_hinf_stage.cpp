@@ -1,0 +1,53 @@
+// filters.robust_hinf: robust mixed Kalman/H-infinity filter on the constant-velocity model
+// (paper sec. V.B, eqs. 16-41; ALGORITHMS.md 4; RobustHinfFilter), one track per camera.
+// Inputs:  pose     PoseMeasurement  camera frame; valid=false = no measurement this tick
+// Outputs: estimate TrackEstimate    state AT this tick: F^-1 x_{k+1|k}, F^-1 P F^-T (the library
+//                                    filter is a one-step predictor; output=predicted gives its raw
+//                                    x_{k+1|k}, P); K = the camera's residual covariance K_n,
+//                                    distance = |position| (Z_n), truth and rotation passed on
+// Params:  fps 30, accel_psd, noise depth_model|fixed, measurement_sigma, measurement_scale,
+//          axial_coefficient, lateral_px, sigma_floor, noise_update_ratio, init_position_sigma,
+//          init_velocity_sigma, max_coast 60, gate 8, output current|predicted (track_stage.cpp);
+//          theta 0.5 (H-infinity bound), alpha 0.1 (alpha_k), n 0.05 (N = n I), m1 0.01
+//          (M1 = m1 I), s2 10 (Pt_0 = s2 I), pt_bound_fraction 0.5 (the Pt remedy)
+// Track life, noise model and outputs: track_filter.hpp. Condition failures (RobustHinfStatus)
+// fall back to the Kalman step of the library and are logged at finish (count, first tick).
+// Example: {"id": "rf_${camera}", "stage": "filters.robust_hinf", "params": {"theta": 0.5}}
+#include "track_stage.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+namespace rgbdflow::filters {
+
+class RobustHinfStage final : public TrackStage {
+ public:
+  RobustHinfStage() : TrackStage(FilterKind::kRobustHinf) {}
+  static StageInfo info() {
+    const RobustHinfTuning t;
+    StageInfo i("filters.robust_hinf",
+                "robust mixed Kalman/H-infinity filter (paper V.B) on a constant-velocity model, per camera");
+    add_track_ports_and_params(i, false);
+    i.param("theta", Param::number(t.theta).exclusive_minimum(0).describe("H-infinity bound theta"))
+        .param("alpha", Param::number(t.alpha).exclusive_minimum(0).describe("uncertainty scaling alpha_k"))
+        .param("n", Param::number(t.n).minimum(0).describe("model uncertainty N = n I6"))
+        .param("m1", Param::number(t.m1).minimum(0).describe("model uncertainty M1 = m1 I6"))
+        .param("s2", Param::number(t.s2).exclusive_minimum(0).describe("initial Pt = s2 I6, m^2"))
+        .param("pt_bound_fraction", Param::number(t.pt_bound_fraction).minimum(0).exclusive_maximum(1)
+                                        .describe("Pt bound (fraction of alpha / n^2); 0 = off"));
+    return i;
+  }
+
+ protected:
+  void configure_extra(const nlohmann::json& params, TrackFilterConfig& c) override {
+    c.rf.theta = params.at("theta").get<double>();
+    c.rf.alpha = params.at("alpha").get<double>();
+    c.rf.n = params.at("n").get<double>();
+    c.rf.m1 = params.at("m1").get<double>();
+    c.rf.s2 = params.at("s2").get<double>();
+    c.rf.pt_bound_fraction = params.at("pt_bound_fraction").get<double>();
+  }
+};
+
+}  // namespace rgbdflow::filters
+
+RGBDFLOW_REGISTER_STAGE(rgbdflow::filters::RobustHinfStage);

@@ -1,0 +1,133 @@
+// track_filter.hpp: one camera's track of the robot position, the framework-free core of the
+// stages filters.robust_hinf, filters.kalman and filters.none, and of the tuning search
+// (tuning.hpp). Camera frame, metres, seconds.
+//
+// Model: the paper's constant-velocity model (eqs. 16-21, make_constant_velocity_model) with
+// dt = 1 / fps and acceleration noise of spectral density accel_psd (m^2/s^3).
+//
+// Measurement noise R (3 x 3, camera frame), for a measured point p at depth z = p.z:
+//   depth model (noise = kDepth):
+//     sigma_axial   = max(floor, scale * 1.425e-3 z^2)        (Khoshelham & Elberink 2012, along
+//                                                            the viewing ray u = p / |p|)
+//     sigma_lateral = max(floor, scale * z * lateral_px / fx) (lateral shift of the pattern and of
+//                                                            the blob centroids, across the ray)
+//     R = sigma_lateral^2 I + (sigma_axial^2 - sigma_lateral^2) u u^T
+//   fixed (noise = kFixed): R = max(floor, scale * measurement_sigma)^2 I.
+// The algorithm filters take R at construction, so R is evaluated at (re)initialisation and the
+// filter is rebuilt with its current state (KF: x, P; RF: x, P, Pt) when the depth-model
+// sigma_axial at a new measurement differs from the one in use by more than the factor
+// noise_update_ratio (rebuilds are rare: the depth must change by sqrt of that factor; they
+// allocate, steady-state ticks do not).
+//
+// Track life:
+//   - no track: a measurement initialises x = [p, 0], P = diag(sp^2 I3, sv^2 I3)
+//     (init_position_sigma, init_velocity_sigma); that tick's output is this state.
+//   - with a track, measurement y at tick k: the prior x_{k|k-1}, P_{k|k-1} gives the innovation
+//     nu = y - H x and S = H P H^T + R; sqrt(nu^T S^-1 nu) > gate (gate > 0) resets the track to
+//     y (counted in resets()): the robot was re-acquired elsewhere. Otherwise the filter updates.
+//   - without a measurement the filter predicts only; after more than max_coast consecutive
+//     ticks without one the track is dropped (valid = false) until the next measurement.
+// Outputs at tick k ("current", the default): the estimate of the state AT tick k.
+//   KF: the filtered x_{k|k}, P_{k|k} (the prediction x_{k|k-1} while coasting).
+//   RF: the library filter is a one-step predictor (after y_k its state is x_{k+1|k}), so the
+//       current estimate is F^-1 x_{k+1|k}, with covariance F^-1 P F^-T (for the CV model
+//       F^-1 = [[I, -dt I], [0, I]]: the prediction stepped back by one tick).
+//   output_predicted = true gives the one-step prediction instead: RF its raw state x_{k+1|k},
+//   P; KF F x_{k|k}, F P F^T + Q.
+//   none: x = [y, 0], P = blockdiag(R, sv^2 I3), valid only on ticks with a measurement.
+#pragma once
+
+#include <rgbdflow/filters/kalman_filter.hpp>
+#include <rgbdflow/filters/motion_model.hpp>
+#include <rgbdflow/filters/robust_hinf_filter.hpp>
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+
+namespace rgbdflow::filters {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+enum class FilterKind { kRobustHinf, kKalman, kNone };
+enum class NoiseModel { kDepth, kFixed };
+
+struct TrackFilterConfig {
+  FilterKind kind = FilterKind::kRobustHinf;
+  double dt = 1.0 / 30.0;               // s
+  double accel_psd = 0.5;               // m^2/s^3
+  NoiseModel noise = NoiseModel::kDepth;
+  double measurement_sigma = 0.01;      // m, fixed model
+  double measurement_scale = 1.0;       // multiplies both models' sigmas (tuned)
+  double axial_coefficient = 1.425e-3;  // 1/m: sigma_axial = c z^2
+  double lateral_px = 0.5;              // px
+  double focal_px = 580.0;              // px (the camera's IR fx)
+  double sigma_floor = 0.002;           // m
+  double noise_update_ratio = 1.5;      // rebuild threshold on sigma_axial; 0 = never
+  double init_position_sigma = 0.05;    // m
+  double init_velocity_sigma = 0.5;     // m/s
+  int max_coast = 60;                   // ticks
+  double gate = 0.0;                    // Mahalanobis distance; 0 = off
+  bool output_predicted = false;
+  RobustHinfTuning rf;                  // theta, alpha, n, m1, ... (robust filter only)
+};
+
+struct TrackOutput {
+  bool valid = false;
+  bool measured = false;
+  bool initialised = false;   // this tick (re)started the track
+  Vector6d x = Vector6d::Zero();
+  Matrix6d P = Matrix6d::Identity();
+};
+
+class TrackFilter {
+ public:
+  // Throws std::invalid_argument for an invalid configuration (also what the filters reject).
+  explicit TrackFilter(const TrackFilterConfig& config);
+  ~TrackFilter();
+
+  // One tick; measurement null = none this tick.
+  const TrackOutput& step(const Eigen::Vector3d* measurement);
+
+  // The measurement covariance the model gives for a point (see the header comment).
+  Eigen::Matrix3d measurement_noise(const Eigen::Vector3d& p) const;
+
+  const TrackOutput& output() const { return out_; }
+  std::uint64_t ticks() const { return ticks_; }
+  std::uint64_t gate_resets() const { return gate_resets_; }
+  std::uint64_t coast_drops() const { return coast_drops_; }
+  std::uint64_t rebuilds() const { return rebuilds_; }
+  // Robust filter only: steps whose conditions failed, over all (re)built filters; the first
+  // failed tick is 1-based over this track filter's ticks (0 = never).
+  std::uint64_t rf_failed_steps() const { return rf_failed_steps_; }
+  std::uint64_t rf_first_failed_tick() const { return rf_first_failed_tick_; }
+  std::uint32_t rf_first_failed() const { return rf_first_failed_; }
+  std::uint32_t rf_failed_any() const { return rf_failed_any_; }
+  const TrackFilterConfig& config() const { return c_; }
+
+ private:
+  void start(const Eigen::Vector3d& p);
+  void build(const Vector6d& x, const Matrix6d& P, const Eigen::MatrixXd* pt, const Eigen::Vector3d& p);
+  void prior(Vector6d& x, Matrix6d& P) const;
+  void note_rf_status();
+  void emit_current();
+
+  TrackFilterConfig c_;
+  ConstantVelocityModel model_;
+  Matrix6d F_, Finv_, Q_;
+  std::unique_ptr<KalmanFilter> kf_;
+  std::unique_ptr<RobustHinfFilter> rf_;
+  bool tracking_ = false;
+  int coast_ = 0;
+  double sigma_in_use_ = 0;
+  Eigen::Matrix3d R_ = Eigen::Matrix3d::Identity();
+  Eigen::VectorXd y_;
+  TrackOutput out_;
+  std::uint64_t ticks_ = 0, gate_resets_ = 0, coast_drops_ = 0, rebuilds_ = 0;
+  std::uint64_t rf_failed_steps_ = 0, rf_first_failed_tick_ = 0;
+  std::uint32_t rf_first_failed_ = 0, rf_failed_any_ = 0;
+};
+
+}  // namespace rgbdflow::filters

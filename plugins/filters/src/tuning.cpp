@@ -1,0 +1,74 @@
+// Grid-search tuning of the tracking filters; the procedure is described in tuning.hpp.
+#include "tuning.hpp"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace rgbdflow::filters {
+
+TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const TuningSample> samples) {
+  TrackFilter f(config);
+  double sum = 0;
+  TuningPoint p;
+  for (const TuningSample& s : samples) {
+    const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
+    if (o.valid && s.has_truth) {
+      sum += (o.x.head<3>() - s.truth).squaredNorm();
+      ++p.ticks_estimated;
+    }
+  }
+  p.accel_psd = config.accel_psd;
+  p.measurement_scale = config.measurement_scale;
+  p.theta = config.rf.theta;
+  p.alpha = config.rf.alpha;
+  p.rms = p.ticks_estimated > 0 ? std::sqrt(sum / static_cast<double>(p.ticks_estimated))
+                                : std::numeric_limits<double>::infinity();
+  return p;
+}
+
+TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples,
+                         const TuningGrid& grid) {
+  const bool rf = base.kind == FilterKind::kRobustHinf;
+  if (samples.empty()) throw std::invalid_argument("tune_filter: empty sequence");
+  if (grid.accel_psd.empty() || grid.measurement_scale.empty() ||
+      (rf && (grid.theta.empty() || grid.alpha.empty() || grid.n_scale.empty()))) {
+    throw std::invalid_argument("tune_filter: every grid axis needs at least one value");
+  }
+  const std::vector<double> one{0.0};
+  const auto& thetas = rf ? grid.theta : one;
+  const auto& alphas = rf ? grid.alpha : one;
+  const auto& nscales = rf ? grid.n_scale : one;
+  TuningResult r;
+  r.best_point.rms = std::numeric_limits<double>::infinity();
+  r.best = base;
+  for (double q : grid.accel_psd) {
+    for (double scale : grid.measurement_scale) {
+      for (double theta : thetas) {
+        for (double alpha : alphas) {
+          for (double ns : nscales) {
+            TrackFilterConfig c = base;
+            c.accel_psd = q;
+            c.measurement_scale = scale;
+            if (rf) {
+              c.rf.theta = theta;
+              c.rf.alpha = alpha;
+              c.rf.n = base.rf.n * ns;
+            }
+            TuningPoint p = evaluate_filter(c, samples);
+            p.n_scale = rf ? ns : 0.0;
+            if (!rf) p.theta = p.alpha = 0.0;
+            r.points.push_back(p);
+            if (p.rms < r.best_point.rms) {
+              r.best_point = p;
+              r.best = c;
+            }
+          }
+        }
+      }
+    }
+  }
+  return r;
+}
+
+}  // namespace rgbdflow::filters

@@ -1,0 +1,59 @@
+// tuning.hpp: the one tuning procedure for the tracking filters (the same for RF and KF).
+//
+// Procedure: run the track filter (track_filter.hpp, i.e. exactly what the filter stages run)
+// over one recorded sequence of measurements (with gaps) and ground-truth positions in the same
+// (camera) frame, for every point of a grid, and keep the point with the smallest position RMS
+//     rms = sqrt( sum_k |x_k - truth_k|^2 / n ),
+// over the ticks k where the filter has a valid estimate and truth exists (x_k the stage's output
+// at tick k, "current" or "predicted" as configured). Grid axes:
+//     KF and RF: accel_psd (m^2/s^3) x measurement_scale (multiplies R's sigmas)
+//     RF only:   x theta x alpha x n_scale (N = n_scale * base n)
+// (the RF axes are ignored for the KF). Ties keep the first point in grid order. Tune on a
+// scenario that is NOT the evaluation one (other seed, other motion), then put the chosen values
+// into the graphs or the stage defaults.
+#pragma once
+
+#include "track_filter.hpp"
+
+#include <Eigen/Core>
+
+#include <span>
+#include <vector>
+
+namespace rgbdflow::filters {
+
+struct TuningSample {
+  bool measured = false;
+  Eigen::Vector3d measurement = Eigen::Vector3d::Zero();
+  bool has_truth = false;
+  Eigen::Vector3d truth = Eigen::Vector3d::Zero();
+};
+
+struct TuningGrid {
+  std::vector<double> accel_psd{0.01, 0.03, 0.1, 0.3, 1.0, 3.0};
+  std::vector<double> measurement_scale{0.5, 1.0, 2.0, 4.0};
+  std::vector<double> theta{0.5};    // RF only
+  std::vector<double> alpha{0.1};    // RF only
+  std::vector<double> n_scale{1.0};  // RF only
+};
+
+struct TuningPoint {
+  double accel_psd = 0, measurement_scale = 0, theta = 0, alpha = 0, n_scale = 0;
+  double rms = 0;              // m; +inf when no tick had an estimate and truth
+  std::size_t ticks_estimated = 0;
+};
+
+struct TuningResult {
+  TrackFilterConfig best;      // the base config with the best grid point applied
+  TuningPoint best_point;
+  std::vector<TuningPoint> points;   // every grid point, in grid order
+};
+
+// Position RMS of one configuration over a sequence (definition above).
+TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const TuningSample> samples);
+
+// Grid search; throws std::invalid_argument on an empty grid axis or an empty sequence.
+TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples,
+                         const TuningGrid& grid);
+
+}  // namespace rgbdflow::filters

@@ -1,0 +1,30 @@
+// fusion.ci: covariance-intersection fusion of the cameras' tracks in the world frame (paper
+// sec. VI, eqs. 44-52; ALGORITHMS.md 6; CovarianceIntersection).
+// Inputs:  estimates TrackEstimate per camera (camera frame; invalid or unconnected: weight 0)
+// Outputs: fused     FusedEstimate (world frame; weights per rig camera, summing to 1 over the
+//                    cameras used; valid=false when no camera has an estimate)
+// Params:  rule      trace_information|improved_fast|optimal|p|pk|pkz, default pkz (the paper's
+//                    eq. 52 with the 1/(N-1) normalisation; pkz adds Z_n in m to traces in m^2)
+//          hold_last bool, default false (fusion_stage.hpp)
+// Example: {"id": "fusion", "stage": "fusion.ci", "params": {"rule": "pkz"}}
+#include "fusion_stage.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+namespace rgbdflow::fusion {
+
+class CiStage final : public FusionStage {
+ public:
+  CiStage() : FusionStage(std::nullopt) {}
+  static StageInfo info() {
+    StageInfo i("fusion.ci", "covariance-intersection fusion of the camera tracks (world frame), choice of weight rule");
+    add_fusion_ports_and_params(i);
+    i.param("rule", Param::string_enum({"trace_information", "improved_fast", "optimal", "p", "pk", "pkz"}, "pkz")
+                        .describe("CI weight rule (ALGORITHMS.md 6)"));
+    return i;
+  }
+};
+
+}  // namespace rgbdflow::fusion
+
+RGBDFLOW_REGISTER_STAGE(rgbdflow::fusion::CiStage);

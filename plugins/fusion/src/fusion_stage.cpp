@@ -1,0 +1,76 @@
+// The adapter shared by the fusion stages; contracts in fusion_stage.hpp.
+#include "fusion_stage.hpp"
+
+#include <algorithm>
+#include <string>
+
+namespace rgbdflow::fusion {
+
+void add_fusion_ports_and_params(StageInfo& info) {
+  info.per_camera_input<TrackEstimate>("estimates", "each camera's track (camera frame)")
+      .output<FusedEstimate>("fused", "fused position (world frame), weights per rig camera")
+      .param("hold_last", Param::boolean(false)
+                              .describe("with no camera: carry the last fused position (valid=false)"))
+      .stateful();
+}
+
+void FusionStage::configure(const nlohmann::json& params, const StageContext& ctx) {
+  rig_ = ctx.rig;
+  ci_.set_rule(fixed_rule_ ? *fixed_rule_ : weight_rule_from_string(params.at("rule").get<std::string>()));
+  hold_last_ = params.at("hold_last").get<bool>();
+  inputs_.assign(rig_->cameras.size(), CameraEstimate{});
+  est_.assign(rig_->cameras.size(), nullptr);
+  for (CameraEstimate& e : inputs_) {
+    e.mean = Eigen::VectorXd::Zero(3);
+    e.covariance = Eigen::MatrixXd::Identity(3, 3);
+  }
+}
+
+void FusionStage::process(StageIO& io) {
+  auto f = std::make_shared<FusedEstimate>();
+  const std::size_t n = inputs_.size();
+  auto& est = est_;
+  for (std::size_t c = 0; c < n; ++c) {
+    CameraEstimate& in = inputs_[c];
+    in.valid = false;
+    if (!io.connected(0, c)) continue;
+    est[c] = io.input<TrackEstimate>(0, c);
+    const TrackEstimate* e = est[c].get();
+    if (e == nullptr) continue;
+    if (!f->truth && e->truth) f->truth = e->truth;
+    if (f->stamp == 0.0) f->stamp = e->stamp;
+    if (!e->valid || !e->x.allFinite() || !e->P.allFinite()) continue;
+    const RigidTransform& T = rig_->cameras[c].camera_to_world;
+    in.valid = true;
+    in.mean = e->x.head<3>();
+    in.covariance = e->P.topLeftCorner<3, 3>();
+    transform_to_world(T, in);                       // R x + T, R P R^T
+    in.K = T.R * e->K * T.R.transpose();             // K_n in the world frame
+    in.distance = e->distance;                       // Z_n
+  }
+  ci_.fuse(inputs_, out_);
+  f->weights.assign(n, 0.0);
+  if (out_.has_estimate) {
+    f->valid = true;
+    f->position = out_.mean;
+    f->P = out_.covariance;
+    f->cameras_used = out_.used;
+    std::size_t best = n;
+    for (std::size_t c = 0; c < n; ++c) {
+      f->weights[c] = inputs_[c].valid ? out_.weights[c] : 0.0;
+      if (inputs_[c].valid && (best == n || f->weights[c] > f->weights[best])) best = c;
+    }
+    const Eigen::Matrix3d Rw = rig_->cameras[best].camera_to_world.R * est[best]->rotation;
+    f->orientation = Eigen::Quaterniond(Rw).normalized();
+    have_last_ = true;
+    last_position_ = f->position;
+    last_P_ = f->P;
+  } else if (hold_last_ && have_last_) {
+    f->position = last_position_;
+    f->P = last_P_;
+  }
+  for (auto& e : est) e.reset();
+  io.emit(0, std::move(f));
+}
+
+}  // namespace rgbdflow::fusion

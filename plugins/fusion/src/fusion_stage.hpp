@@ -1,0 +1,50 @@
+// fusion_stage.hpp: the adapter shared by fusion.ci, fusion.naive and fusion.nearest_camera over
+// CovarianceIntersection (covariance_intersection.hpp has the rules).
+//
+// Per tick, for every camera c of the rig with a valid TrackEstimate (camera frame):
+//   position x_c = R_c x + T_c, covariance R_c P_pos R_c^T (P_pos the 3 x 3 position block),
+//   K_c -> R_c K_c R_c^T, Z_c = estimate.distance, with (R_c, T_c) = rig camera_to_world
+//   (the calibrated extrinsics); cameras without a valid estimate (or unconnected) get weight 0.
+// Output (world frame): the fused position and covariance, FusedEstimate.weights one per rig
+// camera (CI rules: sum 1 over the cameras used; naive: 1 for each camera used;
+// nearest_camera: 1 for the chosen one), cameras_used, the orientation of the camera with the
+// largest weight (first on ties) moved into the world (R_c * rotation, as a quaternion), the
+// truth and stamp of the first input that has them. No camera: valid = false, weights all 0;
+// with hold_last the position and covariance of the last valid fused estimate are carried (still
+// valid = false, so consumers can show a "last known" position), else position 0, P = I.
+#pragma once
+
+#include <rgbdflow/fusion/covariance_intersection.hpp>
+#include <rgbdflow/messages.hpp>
+#include <rgbdflow/stage.hpp>
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+namespace rgbdflow::fusion {
+
+// Ports "estimates" (per camera, in) and "fused" (out) and the hold_last parameter.
+void add_fusion_ports_and_params(StageInfo& info);
+
+class FusionStage : public Stage {
+ public:
+  // rule empty: read from the "rule" parameter.
+  explicit FusionStage(std::optional<WeightRule> rule) : fixed_rule_(rule) {}
+  void configure(const nlohmann::json& params, const StageContext& ctx) override;
+  void process(StageIO& io) override;
+
+ private:
+  std::optional<WeightRule> fixed_rule_;
+  std::shared_ptr<const Rig> rig_;
+  CovarianceIntersection ci_;
+  std::vector<CameraEstimate> inputs_;
+  std::vector<std::shared_ptr<const TrackEstimate>> est_;  // this tick's inputs
+  FusionOutput out_;
+  bool hold_last_ = false;
+  bool have_last_ = false;
+  Eigen::Vector3d last_position_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d last_P_ = Eigen::Matrix3d::Identity();
+};
+
+}  // namespace rgbdflow::fusion

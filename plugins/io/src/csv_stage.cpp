@@ -1,0 +1,61 @@
+#include "csv_stage.hpp"
+
+#include <rgbdflow/plugin.hpp>
+
+#include <fmt/format.h>
+
+namespace rgbdflow::io {
+
+namespace fs = std::filesystem;
+
+StageInfo CsvStage::info() {
+  return StageInfo("io.csv", "writes the scalar fields of any message as CSV rows")
+      .any_input("in", "messages of any type")
+      .param("path", Param::string("out.csv").describe("CSV file, relative to the output folder"))
+      .stateful();
+}
+
+void CsvStage::configure(const nlohmann::json& params, const StageContext& ctx) {
+  const fs::path rel = params["path"].get<std::string>();
+  file_ = rel.is_absolute() ? rel : ctx.output_dir / rel;
+  if (file_.has_parent_path()) fs::create_directories(file_.parent_path());
+  out_.open(file_);
+  if (!out_) throw std::runtime_error("cannot write " + file_.string());
+}
+
+namespace {
+void append_value(std::string& s, const nlohmann::json& v) {
+  if (v.is_boolean()) s += v.get<bool>() ? '1' : '0';
+  else if (v.is_number_unsigned()) s += std::to_string(v.get<std::uint64_t>());
+  else if (v.is_number_integer()) s += std::to_string(v.get<std::int64_t>());
+  else if (v.is_number_float()) s += fmt::format("{:.17g}", v.get<double>());
+  else if (v.is_string()) s += v.get<std::string>();
+  else if (!v.is_null()) s += v.dump();
+}
+}  // namespace
+
+void CsvStage::process(StageIO& io) {
+  const MessagePtr& m = io.raw_input(0);
+  const nlohmann::json fields = m->fields();
+  if (!header_written_) {
+    for (const auto& [k, v] : fields.items()) columns_.push_back(k);
+    out_ << "tick,stamp,camera";
+    for (const auto& c : columns_) out_ << ',' << c;
+    out_ << '\n';
+    header_written_ = true;
+  }
+  row_.clear();
+  row_ += fmt::format("{},{:.17g},{}", m->tick, m->stamp, m->camera);
+  for (const auto& c : columns_) {
+    row_ += ',';
+    if (const auto it = fields.find(c); it != fields.end()) append_value(row_, *it);
+  }
+  row_ += '\n';
+  out_ << row_;
+}
+
+void CsvStage::finish() { out_.flush(); }
+
+RGBDFLOW_REGISTER_STAGE(CsvStage);
+
+}  // namespace rgbdflow::io

@@ -1,0 +1,33 @@
+// io.csv: writes any message's scalar fields (Message::fields()) as CSV, one row per tick.
+// Inputs:  in  any message type
+// Outputs: none (sink)
+// Params:  path  string, default "out.csv"  relative to the output folder
+// Columns: tick, stamp, camera, then the fields of the first message in their (sorted) order;
+// numbers at %.17g, booleans as 1/0, a field missing from a later message left empty.
+// Example: {"id": "csv_${camera}", "stage": "io.csv", "params": {"path": "frames_${camera}.csv"}}
+#pragma once
+
+#include <rgbdflow/stage.hpp>
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace rgbdflow::io {
+
+class CsvStage final : public Stage {
+ public:
+  static StageInfo info();
+  void configure(const nlohmann::json& params, const StageContext& ctx) override;
+  void process(StageIO& io) override;
+  void finish() override;
+
+ private:
+  std::filesystem::path file_;
+  std::ofstream out_;
+  std::vector<std::string> columns_;
+  bool header_written_ = false;
+  std::string row_;
+};
+
+}  // namespace rgbdflow::io

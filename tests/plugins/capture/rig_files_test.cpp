@@ -1,0 +1,60 @@
+// graphs/rigs/*.json are what the layout functions produce (so they cannot drift), and parse.
+#include <rgbdflow/capture/rig_files.hpp>
+#include <rgbdflow/capture/sim/lab_layout.hpp>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace rgbdflow::capture {
+namespace {
+
+const std::filesystem::path kRigs = std::filesystem::path(RGBDFLOW_SOURCE_DIR) / "graphs/rigs";
+
+nlohmann::json read(const std::string& name) {
+  std::ifstream in(kRigs / (name + ".json"));
+  return nlohmann::json::parse(in);
+}
+
+TEST(RigFiles, Lab5IsTheDefaultLabLayout) {
+  EXPECT_EQ(read("lab5"), sim::rig_json(sim::default_lab_cameras(), "lab5"))
+      << "graphs/rigs/lab5.json is stale: run rgbdflow_write_rigs graphs/rigs";
+}
+
+TEST(RigFiles, CommittedFilesEqualTheGenerator) {
+  for (const auto& [name, doc] : shipped_rigs())
+    EXPECT_EQ(read(name), doc) << "graphs/rigs/" << name << ".json is stale: run rgbdflow_write_rigs graphs/rigs";
+}
+
+TEST(RigFiles, AllParseWithTheExpectedCameras) {
+  const Rig lab5 = load_rig(kRigs / "lab5.json");
+  const Rig lab6 = load_rig(kRigs / "lab6.json");
+  const Rig single = load_rig(kRigs / "single.json");
+  const Rig tum = load_rig(kRigs / "tum_fr1.json");
+  EXPECT_EQ(lab5.cameras.size(), 5u);
+  ASSERT_EQ(lab6.cameras.size(), 6u);
+  EXPECT_EQ(lab6.cameras[5].id, "k5");
+  // k5 sits in the north-east corner looking down towards the centre.
+  EXPECT_NEAR(lab6.cameras[5].sim.true_camera_to_world.T.x(), 3.7, 1e-12);
+  EXPECT_LT(lab6.cameras[5].sim.true_camera_to_world.R.col(2).z(), 0.0);
+  // Calibration error of 1 cm.
+  EXPECT_NEAR((lab6.cameras[5].camera_to_world.T - lab6.cameras[5].sim.true_camera_to_world.T).norm(), 0.01, 1e-12);
+  ASSERT_EQ(single.cameras.size(), 1u);
+  EXPECT_EQ(single.cameras[0].id, "k0");
+  ASSERT_EQ(tum.cameras.size(), 1u);
+  const CameraSpec& t = tum.cameras[0];
+  EXPECT_TRUE(t.depth_registered);
+  EXPECT_EQ(t.depth_scale, 5000.0);
+  for (const Intrinsics* k : {&t.ir, &t.rgb}) {
+    EXPECT_EQ(k->fx, 517.306408);
+    EXPECT_EQ(k->fy, 516.469215);
+    EXPECT_EQ(k->cx, 318.643040);
+    EXPECT_EQ(k->cy, 255.313989);
+  }
+  EXPECT_EQ(t.ir_to_rgb.R, Eigen::Matrix3d::Identity());
+  EXPECT_EQ(t.camera_to_world.T, Eigen::Vector3d::Zero());
+}
+
+}  // namespace
+}  // namespace rgbdflow::capture

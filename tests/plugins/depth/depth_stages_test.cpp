@@ -1,0 +1,182 @@
+// The depth stages run by hand: registration pinned against hand-computed pixels (the R, T
+// convention p' = R p + T, IR -> RGB), dropouts, the validity stage against the fused pipeline
+// on every raw level, and the TUM fixed-point format through depth.pipeline.
+#include "../vision_sim/stage_runner.hpp"
+
+#include <rgbdflow/depth/depth_lut.hpp>
+
+#include <gtest/gtest.h>
+
+namespace rgbdflow::testing {
+namespace {
+
+// IR and RGB cameras with round numbers so the registered pixels can be computed by hand.
+CameraSpec hand_camera() {
+  CameraSpec c;
+  c.id = "k0";
+  c.ir = {640, 480, 500, 500, 320, 240};
+  c.rgb = {640, 480, 500, 500, 320, 240};
+  c.ir_to_rgb.R << 0, -1, 0, 1, 0, 0, 0, 0, 1;  // 90 degrees about z: (x, y, z) -> (-y, x, z)
+  c.ir_to_rgb.T = {0.044, 0.012, 0.0};
+  return c;
+}
+
+std::shared_ptr<RgbdFrame> colour_frame(const cv::Mat& bgr) {
+  auto f = std::make_shared<RgbdFrame>();
+  f->delivered = true;
+  f->bgr = bgr;
+  f->depth = cv::Mat(480, 640, CV_16UC1, cv::Scalar(2047));
+  return f;
+}
+
+TEST(DepthProjectStage, RegistrationLandsOnTheHandComputedPixel) {
+  // Depth pixel (400, 240) at z = 2: p = ((400 - 320) 2 / 500, 0, 2) = (0.32, 0, 2).
+  //   p' = R p + T = (0, 0.32, 2) + (0.044, 0.012, 0) = (0.044, 0.332, 2)
+  //        -> (u', v') = (320 + 500 * 0.022, 240 + 500 * 0.166) = (331, 323).
+  //   The other convention p' = R^T (p - T) = R^T (0.276, -0.012, 2) = (-0.012, -0.276, 2)
+  //        -> (317, 171): painted in another colour, it must not be picked.
+  cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(10, 10, 10));
+  bgr.at<cv::Vec3b>(323, 331) = {0, 0, 255};
+  bgr.at<cv::Vec3b>(171, 317) = {255, 0, 0};
+  auto depth = std::make_shared<DepthFrame>();
+  depth->valid = true;
+  depth->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(0));
+  depth->depth.at<float>(240, 400) = 2.0f;
+  const auto rig = make_rig({hand_camera()});
+  StageRunner project("depth.project", {}, rig);
+  const auto out = project.run<DepthFrame>(0, {depth, colour_frame(bgr)});
+  ASSERT_TRUE(out->valid);
+  EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 400), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 401), cv::Vec3b(0, 0, 0));  // no depth: black
+  const cv::Vec3f p = out->xyz.at<cv::Vec3f>(240, 400);
+  EXPECT_NEAR(p[0], 0.32, 1e-6);
+  EXPECT_NEAR(p[1], 0.0, 1e-6);
+  EXPECT_NEAR(p[2], 2.0, 1e-6);
+  EXPECT_EQ(out->xyz.at<cv::Vec3f>(0, 0), cv::Vec3f(0, 0, 0));
+
+  // The fused pipeline agrees: raw level for z = 2 exactly is not a level, so use the level's
+  // depth and recompute by hand: z_l = b f / ((doff - kd) / 8) for kd = 1090 - 8 * 43.5 / 2.
+  const KinectDisparityModel model;
+  const int kd = 916;  // d = (1090 - 916) / 8 = 21.75 px -> z = 43.5 / 21.75 = 2.0 m exactly
+  ASSERT_DOUBLE_EQ(model.depth(kd), 2.0);
+  auto raw = colour_frame(bgr);
+  raw->depth.at<std::uint16_t>(240, 400) = kd;
+  StageRunner pipeline("depth.pipeline", {{"temporal_filter", false}}, rig);
+  const auto fused = pipeline.run<DepthFrame>(0, {raw});
+  ASSERT_TRUE(fused->valid);
+  EXPECT_FLOAT_EQ(fused->depth.at<float>(240, 400), 2.0f);
+  EXPECT_EQ(fused->bgr.at<cv::Vec3b>(240, 400), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(cv::countNonZero(fused->depth), 1);
+}
+
+TEST(DepthProjectStage, RegisteredDepthTakesTheColourOfTheSamePixelUpToTheImagesLastByte) {
+  CameraSpec cam = hand_camera();
+  cam.depth_registered = true;
+  cv::Mat bgr(480, 640, CV_8UC3);
+  cv::randu(bgr, 0, 256);
+  auto frame = colour_frame(bgr);
+  frame->registered = true;
+  auto depth = std::make_shared<DepthFrame>();
+  depth->valid = true;
+  depth->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(1.5));
+  depth->depth.at<float>(0, 1) = 0.0f;
+  StageRunner project("depth.project", {}, make_rig({cam}));
+  const auto out = project.run<DepthFrame>(0, {depth, frame});
+  cv::Mat expected = bgr.clone();
+  expected.at<cv::Vec3b>(0, 1) = {0, 0, 0};
+  EXPECT_EQ(cv::norm(out->bgr, expected, cv::NORM_INF), 0.0);
+  EXPECT_EQ(out->bgr.at<cv::Vec3b>(479, 639), bgr.at<cv::Vec3b>(479, 639));
+}
+
+TEST(DepthStages, DropoutTicksEmitInvalidFrames) {
+  const auto rig = make_rig({hand_camera()});
+  auto dropped = std::make_shared<RgbdFrame>();
+  dropped->delivered = false;
+  for (const char* s : {"depth.pipeline", "depth.from_raw"}) {
+    StageRunner r(s, {}, rig);
+    const auto out = r.run<DepthFrame>(5, {dropped});
+    ASSERT_NE(out, nullptr);
+    EXPECT_FALSE(out->valid) << s;
+    EXPECT_EQ(out->tick, 5u);
+  }
+  auto invalid = std::make_shared<DepthFrame>();
+  for (const char* s : {"depth.validity", "depth.correction", "depth.temporal_filter", "depth.project"}) {
+    StageRunner r(s, {}, rig);
+    EXPECT_FALSE(r.run<DepthFrame>(5, {invalid})->valid) << s;
+  }
+}
+
+TEST(DepthStages, FromRawThenValidityEqualsThePipelineOnEveryLevel) {
+  // One image holding every raw level 0..2047 (and a few above, read as "none").
+  CameraSpec cam = hand_camera();
+  cam.ir_to_rgb = {};
+  const auto rig = make_rig({cam});
+  auto frame = std::make_shared<RgbdFrame>();
+  frame->delivered = true;
+  frame->depth = cv::Mat(480, 640, CV_16UC1);
+  for (int i = 0; i < 480 * 640; ++i) frame->depth.at<std::uint16_t>(i / 640, i % 640) = static_cast<std::uint16_t>(i % 2100);
+  for (const double lo : {0.8, 1.2}) {
+    const nlohmann::json p = {{"min_depth", lo}, {"max_depth", 4.5}};
+    StageRunner from_raw("depth.from_raw", {}, rig), validity("depth.validity", p, rig);
+    nlohmann::json pp = p;
+    pp["temporal_filter"] = false;
+    pp["registration"] = false;
+    StageRunner pipeline("depth.pipeline", pp, rig);
+    const auto chain = validity.run<DepthFrame>(0, {from_raw.run<DepthFrame>(0, {frame})});
+    const auto fused = pipeline.run<DepthFrame>(0, {frame});
+    EXPECT_EQ(cv::norm(chain->depth, fused->depth, cv::NORM_INF), 0.0) << "min_depth " << lo;
+    // And against the model directly: level kd is kept iff lo <= depth(kd) <= 4.5.
+    const KinectDisparityModel model;
+    for (int kd = 0; kd < 2048; ++kd) {
+      const double z = model.depth(kd);
+      const float got = chain->depth.at<float>(kd / 640, kd % 640);
+      if (z >= lo && z <= 4.5)
+        ASSERT_FLOAT_EQ(got, static_cast<float>(z)) << kd;
+      else
+        ASSERT_EQ(got, 0.0f) << kd;
+    }
+  }
+}
+
+TEST(DepthStages, CorrectionWithoutPolynomialPassesTheImageThrough) {
+  const auto rig = make_rig({hand_camera()});
+  auto d = std::make_shared<DepthFrame>();
+  d->valid = true;
+  d->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(2.5));
+  StageRunner corr("depth.correction", {}, rig);
+  const auto out = corr.run<DepthFrame>(0, {d});
+  EXPECT_EQ(out->depth.data, d->depth.data);  // shared, not copied
+}
+
+TEST(DepthStages, ValidityRejectsInvertedBounds) {
+  const auto rig = make_rig({hand_camera()});
+  try {
+    StageRunner r("depth.validity", {{"min_depth", 3.0}, {"max_depth", 2.0}}, rig);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "min_depth = 3.000000, max_depth = 2.000000. Violated constraint: min_depth < max_depth");
+  }
+}
+
+TEST(DepthStages, EmittedImagesAreNotReusedWhileHeld) {
+  // The pool hands out an image again only once no message holds it.
+  const auto rig = make_rig({hand_camera()});
+  StageRunner from_raw("depth.from_raw", {}, rig);
+  auto f = colour_frame(cv::Mat(480, 640, CV_8UC3, cv::Scalar(0)));
+  f->depth.setTo(900);
+  auto a = from_raw.run<DepthFrame>(0, {f});
+  const float za = a->depth.at<float>(0, 0);
+  f->depth.setTo(700);
+  const auto b = from_raw.run<DepthFrame>(1, {f});
+  EXPECT_NE(a->depth.data, b->depth.data);
+  EXPECT_EQ(a->depth.at<float>(0, 0), za);
+  const uchar* b_data = b->depth.data;
+  const auto* a_data = a->depth.data;
+  a.reset();
+  const auto c = from_raw.run<DepthFrame>(2, {f});
+  EXPECT_EQ(c->depth.data, a_data);  // a's image came back to the pool
+  EXPECT_NE(c->depth.data, b_data);
+}
+
+}  // namespace
+}  // namespace rgbdflow::testing

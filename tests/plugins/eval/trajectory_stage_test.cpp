@@ -1,0 +1,122 @@
+// eval.trajectory: the TUM files parse back with the right stamps and values, the CSV has a row
+// per tick, and the PNGs are valid PNG files when gnuplot is installed.
+#include "stage_runner.hpp"
+#include "test_util.hpp"
+
+#include <rgbdflow/messages.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace rgbdflow::testing {
+namespace {
+
+constexpr const char* kLib = "librgbdflow-eval.so";
+
+std::vector<std::vector<double>> read_rows(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::vector<std::vector<double>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream s(line);
+    std::vector<double> v;
+    double x;
+    while (s >> x) v.push_back(x);
+    rows.push_back(v);
+  }
+  return rows;
+}
+
+bool is_png(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  char sig[8] = {};
+  in.read(sig, 8);
+  return in.gcount() == 8 && std::string(sig, 8) == std::string("\x89PNG\r\n\x1a\n", 8);
+}
+
+TEST(EvalTrajectoryStage, WritesTumCsvAndPlots) {
+  TempDir dir;
+  auto rig = make_rig(R"({"name": "t", "cameras": [)" +
+                      camera_json("k0", "[[1,0,0],[0,1,0],[0,0,1]]", "[0.1,0.2,2.5]") + "," +
+                      camera_json("k1", "[[0,-1,0],[1,0,0],[0,0,1]]", "[3.9,2,2.5]") + "]}");
+  StageRunner r(kLib, "eval.trajectory", nlohmann::json::object(), rig, -1, dir.path());
+  const int n = 300;
+  int valid = 0;
+  for (int k = 0; k < n; ++k) {
+    const double t = 100.0 + k / 30.0, a = 2 * M_PI * k / n;
+    auto truth = std::make_shared<GroundTruth>();
+    truth->valid = true;
+    truth->position = {2 + std::cos(a), 2 + 0.7 * std::sin(a), 0.12};
+    truth->orientation = Eigen::Quaterniond(Eigen::AngleAxisd(a + M_PI / 2, Eigen::Vector3d::UnitZ()));
+    auto f = std::make_shared<FusedEstimate>();
+    f->stamp = t;
+    f->truth = truth;
+    f->valid = k % 50 < 40;  // gaps
+    f->position = truth->position + Eigen::Vector3d(0.03 * std::sin(7 * a), 0.02 * std::cos(5 * a), 0.01);
+    f->orientation = truth->orientation;
+    f->weights = {0.25, 0.75};
+    valid += f->valid;
+    r.tick(k, {{f}});
+  }
+  r.finish();
+
+  const auto fused = read_rows(dir.path() / "fused.tum");
+  const auto gt = read_rows(dir.path() / "ground_truth.tum");
+  ASSERT_EQ(static_cast<int>(fused.size()), valid);
+  ASSERT_EQ(static_cast<int>(gt.size()), n);
+  // Row of tick 1 (valid): t, position, quaternion (x y z w).
+  const double a1 = 2 * M_PI / n;
+  const Eigen::Quaterniond q1(Eigen::AngleAxisd(a1 + M_PI / 2, Eigen::Vector3d::UnitZ()));
+  ASSERT_EQ(fused[1].size(), 8u);
+  EXPECT_NEAR(fused[1][0], 100.0 + 1 / 30.0, 1e-9);
+  EXPECT_NEAR(fused[1][1], 2 + std::cos(a1) + 0.03 * std::sin(7 * a1), 1e-9);
+  EXPECT_NEAR(fused[1][3], 0.13, 1e-9);
+  EXPECT_NEAR(fused[1][6], q1.z(), 1e-9);
+  EXPECT_NEAR(fused[1][7], q1.w(), 1e-9);
+  EXPECT_NEAR(gt[1][2], 2 + 0.7 * std::sin(a1), 1e-9);
+  // Tick 40 is the first invalid one: the 41st fused line is tick 50.
+  EXPECT_NEAR(fused[40][0], 100.0 + 50 / 30.0, 1e-9);
+  EXPECT_NEAR(gt[40][0], 100.0 + 40 / 30.0, 1e-9);
+
+  std::ifstream csv(dir.path() / "trajectory.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header,
+            "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z,"
+            "weight_k0,weight_k1");
+  int rows = 0;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, n);
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "trajectory.gp"));
+
+  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "gnuplot not installed: PNG checks skipped";
+  }
+  EXPECT_TRUE(is_png(dir.path() / "trajectory_top.png"));
+  EXPECT_TRUE(is_png(dir.path() / "error_per_axis.png"));
+  if (const char* keep = std::getenv("RGBDFLOW_TEST_KEEP")) {
+    for (const char* f : {"trajectory_top.png", "error_per_axis.png", "gnuplot.log"}) {
+      std::filesystem::copy_file(dir.path() / f, std::filesystem::path(keep) / f,
+                                 std::filesystem::copy_options::overwrite_existing);
+    }
+  }
+}
+
+TEST(EvalTrajectoryStage, MissingGnuplotIsAWarningNotAFailure) {
+  TempDir dir;
+  StageRunner r(kLib, "eval.trajectory", {{"gnuplot", "no-such-gnuplot-program"}}, make_rig(R"({"name": "t", "cameras": [)" + camera_json("k0", "[[1,0,0],[0,1,0],[0,0,1]]", "[0,0,0]") + "]}"),
+                -1, dir.path());
+  auto f = std::make_shared<FusedEstimate>();
+  f->valid = true;
+  r.tick(0, {{f}});
+  EXPECT_NO_THROW(r.finish());
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "trajectory_top.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "fused.tum"));
+}
+
+}  // namespace
+}  // namespace rgbdflow::testing

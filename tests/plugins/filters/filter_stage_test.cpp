@@ -1,0 +1,240 @@
+// Stage tests of filters.robust_hinf, filters.kalman and filters.none (plugin library as built),
+// against hand-derived numbers, a KF written directly from the equations, and ground truth.
+#include "stage_runner.hpp"
+
+#include <rgbdflow/messages.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace rgbdflow::testing {
+namespace {
+
+constexpr const char* kLib = "librgbdflow-filters.so";
+constexpr double kDt = 1.0 / 30.0;
+
+std::shared_ptr<const Rig> one_camera_rig() {
+  return make_rig(R"({"name": "t", "cameras": [{"id": "k0", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240},
+      "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]},
+      "depth_correction": {"coefficients": [], "residual_covariance": [[1e-4,0,0],[0,2e-4,0],[0,0,3e-4]]}}]})");
+}
+
+std::shared_ptr<PoseMeasurement> pose(const Eigen::Vector3d* p, double stamp = 0) {
+  auto m = std::make_shared<PoseMeasurement>();
+  m->stamp = stamp;
+  if (p) {
+    m->valid = true;
+    m->position = *p;
+  }
+  return m;
+}
+
+std::shared_ptr<const TrackEstimate> run1(StageRunner& r, std::uint64_t t, const Eigen::Vector3d* p) {
+  auto out = r.tick(t, {{pose(p, t * kDt)}});
+  return std::static_pointer_cast<const TrackEstimate>(out.at(0));
+}
+
+TEST(FilterNoneStage, PassesTheMeasurementWithTheDepthModelCovariance) {
+  StageRunner r(kLib, "filters.none", nlohmann::json::object(), one_camera_rig(), 0);
+  auto truth = std::make_shared<GroundTruth>();
+  auto m = std::make_shared<PoseMeasurement>();
+  m->valid = true;
+  m->position = {0, 0, 2};
+  m->rotation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  m->truth = truth;
+  auto e = std::static_pointer_cast<const TrackEstimate>(r.tick(0, {{m}}).at(0));
+  ASSERT_TRUE(e->valid);
+  EXPECT_TRUE(e->measured);
+  EXPECT_EQ(e->truth, truth);
+  EXPECT_TRUE(e->x.head<3>().isApprox(Eigen::Vector3d(0, 0, 2)));
+  EXPECT_TRUE(e->x.tail<3>().isZero());
+  EXPECT_TRUE(e->rotation.isApprox(m->rotation));
+  EXPECT_DOUBLE_EQ(e->distance, 2.0);
+  EXPECT_DOUBLE_EQ(e->K(1, 1), 2e-4);
+  // Depth model at z = 2 m on the axis: axial 1.425e-3 * 4 = 5.7 mm; lateral 2 * 0.5 / 580 =
+  // 1.72 mm, raised to the 2 mm floor.
+  EXPECT_NEAR(e->P(2, 2), 0.0057 * 0.0057, 1e-12);
+  EXPECT_NEAR(e->P(0, 0), 0.002 * 0.002, 1e-12);
+  EXPECT_NEAR(e->P(1, 1), 0.002 * 0.002, 1e-12);
+  EXPECT_NEAR(e->P(0, 2), 0.0, 1e-15);
+  EXPECT_NEAR(e->P(3, 3), 0.25, 1e-12);  // init_velocity_sigma 0.5 m/s
+  auto none = run1(r, 1, nullptr);
+  EXPECT_FALSE(none->valid);
+  EXPECT_FALSE(none->measured);
+}
+
+TEST(FilterNoneStage, DepthModelAlongAnOffAxisRay) {
+  StageRunner r(kLib, "filters.none", {{"sigma_floor", 0.0}}, one_camera_rig(), 0);
+  const Eigen::Vector3d p(1, 0, 2);
+  auto e = run1(r, 0, &p);
+  const Eigen::Vector3d u = p.normalized();
+  const double sa = 1.425e-3 * 4, sl = 2 * 0.5 / 580;
+  // Variance along the ray is sa^2, across it sl^2.
+  const Eigen::Matrix3d P = e->P.topLeftCorner<3, 3>();
+  EXPECT_NEAR(u.dot(P * u), sa * sa, 1e-12);
+  EXPECT_NEAR(Eigen::Vector3d::UnitY().dot(P * Eigen::Vector3d::UnitY()), sl * sl, 1e-12);
+}
+
+// A KF written directly from the textbook equations (not the library's Joseph form).
+struct ReferenceKf {
+  Eigen::Matrix<double, 6, 6> F, Q, P;
+  Eigen::Matrix<double, 6, 1> x;
+  Eigen::Matrix3d R;
+  ReferenceKf(double q, double sigma, const Eigen::Vector3d& p0, double sp, double sv) {
+    F.setIdentity();
+    F.block<3, 3>(0, 3) = kDt * Eigen::Matrix3d::Identity();
+    Q.setZero();
+    for (int i = 0; i < 3; ++i) {
+      Q(i, i) = q * kDt * kDt * kDt / 3;
+      Q(i, i + 3) = Q(i + 3, i) = q * kDt * kDt / 2;
+      Q(i + 3, i + 3) = q * kDt;
+    }
+    R = sigma * sigma * Eigen::Matrix3d::Identity();
+    x << p0, 0, 0, 0;
+    P.setZero();
+    P.diagonal() << sp * sp, sp * sp, sp * sp, sv * sv, sv * sv, sv * sv;
+  }
+  void step(const Eigen::Vector3d* y) {
+    x = F * x;
+    P = F * P * F.transpose() + Q;
+    if (!y) return;
+    const Eigen::Matrix3d S = P.topLeftCorner<3, 3>() + R;
+    const Eigen::Matrix<double, 6, 3> K = P.leftCols<3>() * S.inverse();
+    x += K * (*y - x.head<3>());
+    P = P - K * P.topRows<3>();
+  }
+};
+
+TEST(FilterKalmanStage, MatchesAKalmanFilterWrittenFromTheEquations) {
+  const double q = 0.3, sigma = 0.01;
+  StageRunner r(kLib, "filters.kalman",
+                {{"noise", "fixed"}, {"measurement_sigma", sigma}, {"accel_psd", q}, {"gate", 0}}, one_camera_rig(), 0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  auto y_at = [&](int k) {
+    return Eigen::Vector3d(1 + 0.5 * std::sin(0.05 * k), 0.3 * std::cos(0.03 * k), 2.5) +
+           sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+  };
+  Eigen::Vector3d y = y_at(0);
+  auto e = run1(r, 0, &y);
+  ReferenceKf ref(q, sigma, y, 0.05, 0.5);
+  ASSERT_TRUE(e->valid);
+  EXPECT_TRUE(e->x.isApprox(ref.x));
+  for (int k = 1; k < 300; ++k) {
+    const bool gap = k % 40 >= 30;  // 10 ticks without measurement every 40
+    y = y_at(k);
+    e = run1(r, k, gap ? nullptr : &y);
+    ref.step(gap ? nullptr : &y);
+    ASSERT_TRUE(e->valid) << k;
+    EXPECT_EQ(e->measured, !gap);
+    ASSERT_LT((e->x - ref.x).cwiseAbs().maxCoeff(), 1e-9) << "tick " << k;
+    ASSERT_LT((e->P - ref.P).cwiseAbs().maxCoeff(), 1e-9) << "tick " << k;
+  }
+}
+
+// Noise-free constant velocity: "current" must estimate the position AT the tick, "predicted"
+// the position at the next tick (the robust filter is a one-step predictor inside).
+TEST(FilterRobustHinfStage, CurrentAndPredictedOutputsEstimateTheRightTick) {
+  for (const char* stage : {"filters.robust_hinf", "filters.kalman"}) {
+    StageRunner cur(kLib, stage, {{"noise", "fixed"}, {"measurement_sigma", 0.005}}, one_camera_rig(), 0);
+    StageRunner pred(kLib, stage, {{"noise", "fixed"}, {"measurement_sigma", 0.005}, {"output", "predicted"}},
+                     one_camera_rig(), 0);
+    const Eigen::Vector3d p0(0.5, -0.2, 2.0), v(0.6, 0.3, -0.1);  // m, m/s
+    for (int k = 0; k < 400; ++k) {
+      const Eigen::Vector3d y = p0 + v * (k * kDt);
+      auto c = run1(cur, k, &y);
+      auto p = run1(pred, k, &y);
+      if (k < 300) continue;
+      EXPECT_LT((c->x.head<3>() - y).norm(), 1e-3) << stage << " tick " << k;
+      EXPECT_LT((p->x.head<3>() - (y + v * kDt)).norm(), 1e-3) << stage << " tick " << k;
+      EXPECT_LT((c->x.tail<3>() - v).norm(), 1e-2) << stage;
+    }
+  }
+}
+
+TEST(FilterRobustHinfStage, CoastsThenDropsTheTrackAndRestartsAtTheNextMeasurement) {
+  StageRunner r(kLib, "filters.robust_hinf", {{"max_coast", 5}}, one_camera_rig(), 0);
+  const Eigen::Vector3d v(0.3, 0, 0);
+  Eigen::Vector3d y(0, 0, 2);
+  for (int k = 0; k < 100; ++k) {
+    y = Eigen::Vector3d(0, 0, 2) + v * (k * kDt);
+    ASSERT_TRUE(run1(r, k, &y)->valid);
+  }
+  for (int k = 100; k < 105; ++k) {
+    auto e = run1(r, k, nullptr);
+    ASSERT_TRUE(e->valid) << k;
+    EXPECT_FALSE(e->measured);
+    // Prediction keeps moving with the velocity.
+    EXPECT_NEAR(e->x(0), v.x() * (k * kDt), 2e-3) << k;
+  }
+  EXPECT_FALSE(run1(r, 105, nullptr)->valid);
+  EXPECT_FALSE(run1(r, 106, nullptr)->valid);
+  const Eigen::Vector3d again(1, 1, 3);
+  auto e = run1(r, 107, &again);
+  ASSERT_TRUE(e->valid);
+  EXPECT_TRUE(e->measured);
+  EXPECT_TRUE(e->x.head<3>().isApprox(again));
+  EXPECT_TRUE(e->x.tail<3>().isZero());
+  EXPECT_NEAR(e->P(0, 0), 0.05 * 0.05, 1e-12);  // init_position_sigma
+  EXPECT_NEAR(e->distance, again.norm(), 1e-12);
+}
+
+TEST(FilterRobustHinfStage, AMeasurementOutsideTheGateRestartsTheTrack) {
+  for (const char* stage : {"filters.robust_hinf", "filters.kalman"}) {
+    StageRunner r(kLib, stage, {{"gate", 5.0}}, one_camera_rig(), 0);
+    const Eigen::Vector3d y(0.2, 0.1, 2.0);
+    for (int k = 0; k < 50; ++k) run1(r, k, &y);
+    const Eigen::Vector3d jump(1.2, 0.1, 2.0);  // 1 m away: thousands of sigmas
+    auto e = run1(r, 50, &jump);
+    EXPECT_TRUE(e->x.head<3>().isApprox(jump)) << stage;
+    EXPECT_TRUE(e->x.tail<3>().isZero()) << stage;
+    // A small step stays inside the gate and is filtered, not copied.
+    const Eigen::Vector3d small(1.203, 0.1, 2.0);
+    e = run1(r, 51, &small);
+    EXPECT_FALSE(e->x.head<3>().isApprox(small, 1e-6)) << stage;
+  }
+}
+
+// A long noisy run (20,000 ticks, 1 s occlusion every 20 s): the robust filter beats the raw
+// measurements against ground truth and stays valid and finite.
+TEST(FilterRobustHinfStage, LongNoisyRunIsBetterThanRawAndFinite) {
+  StageRunner rf(kLib, "filters.robust_hinf", nlohmann::json::object(), one_camera_rig(), 0);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01;
+  double se_raw = 0, se_rf = 0;
+  int n = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const double t = k * kDt, w = 2 * M_PI / 20;  // a 20 s circle of radius 0.8 m
+    const Eigen::Vector3d truth(0.8 * std::cos(w * t), 0.3, 2.5 + 0.8 * std::sin(w * t));
+    const double sz = 1.425e-3 * truth.z() * truth.z();
+    const Eigen::Vector3d y = truth + Eigen::Vector3d(0.003 * n01(rng), 0.003 * n01(rng), sz * n01(rng));
+    const bool gap = (k % 600) >= 570;
+    auto e = run1(rf, k, gap ? nullptr : &y);
+    ASSERT_TRUE(e->valid) << k;
+    ASSERT_TRUE(e->x.allFinite() && e->P.allFinite()) << k;
+    if (!gap && k > 100) {
+      se_raw += (y - truth).squaredNorm();
+      se_rf += (e->x.head<3>() - truth).squaredNorm();
+      ++n;
+    }
+  }
+  EXPECT_LT(std::sqrt(se_rf / n), 0.8 * std::sqrt(se_raw / n));
+}
+
+TEST(FilterStages, ParameterErrorsNameTheField) {
+  try {
+    StageRunner r(kLib, "filters.robust_hinf", {{"theta", -1}}, one_camera_rig(), 0);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    ASSERT_EQ(e.problems().size(), 1u);
+    EXPECT_EQ(e.problems()[0].to_string(),
+              "test.json: /nodes/0/params/theta = -1. Violated constraint: theta > 0 (stage filters.robust_hinf, node test).");
+  }
+  EXPECT_THROW(StageRunner(kLib, "filters.kalman", {{"noise_update_ratio", 0.5}}, one_camera_rig(), 0),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rgbdflow::testing

@@ -1,0 +1,141 @@
+// Stage tests of fusion.ci, fusion.naive and fusion.nearest_camera (plugin library as built):
+// two cameras with known world poses, estimates in their camera frames, fused world positions
+// computed by hand; a third camera without estimate.
+#include "stage_runner.hpp"
+
+#include <rgbdflow/messages.hpp>
+
+#include <gtest/gtest.h>
+
+namespace rgbdflow::testing {
+namespace {
+
+constexpr const char* kLib = "librgbdflow-fusion.so";
+
+// k0 at the origin with the world axes; k1 at (4, 0, 0) turned 90 degrees about z (world z up);
+// k2 anywhere (never has an estimate).
+std::shared_ptr<const Rig> rig3() {
+  return make_rig(R"({"name": "t", "cameras": [)" +
+                  camera_json("k0", "[[1,0,0],[0,1,0],[0,0,1]]", "[0,0,0]") + "," +
+                  camera_json("k1", "[[0,-1,0],[1,0,0],[0,0,1]]", "[4,0,0]") + "," +
+                  camera_json("k2", "[[1,0,0],[0,1,0],[0,0,1]]", "[0,4,0]") + "]}");
+}
+
+std::shared_ptr<TrackEstimate> estimate(const Eigen::Vector3d& x, const Eigen::Vector3d& pdiag, double distance,
+                                        std::shared_ptr<const GroundTruth> truth = nullptr) {
+  auto e = std::make_shared<TrackEstimate>();
+  e->valid = true;
+  e->x.head<3>() = x;
+  e->P.setIdentity();
+  e->P.topLeftCorner<3, 3>() = pdiag.asDiagonal();
+  e->distance = distance;
+  e->truth = std::move(truth);
+  e->stamp = 1.5;
+  return e;
+}
+
+// World estimates x1 = (1,2,3), P1 = diag(4,5,6) (from k0) and x2 = (4,5,6), P2 = diag(7,8,9):
+// in k1's frame x2 = R^T (x2 - T) = (5, 0, 6) and P2 = R^T diag(7,8,9) R = diag(8,7,9).
+std::vector<std::vector<MessagePtr>> two_estimates(double z1, double z2, std::shared_ptr<const GroundTruth> truth) {
+  auto invalid = std::make_shared<TrackEstimate>();
+  return {{estimate({1, 2, 3}, {4, 5, 6}, z1, truth), estimate({5, 0, 6}, {8, 7, 9}, z2), invalid}};
+}
+
+std::shared_ptr<const FusedEstimate> fused(const std::vector<MessagePtr>& out) {
+  return std::static_pointer_cast<const FusedEstimate>(out.at(0));
+}
+
+TEST(FusionCiStage, ImprovedFastGivesTheReferenceWorldPosition) {
+  StageRunner r(kLib, "fusion.ci", {{"rule", "improved_fast"}}, rig3());
+  auto truth = std::make_shared<GroundTruth>();
+  auto f = fused(r.tick(0, two_estimates(3, 4, truth)));
+  ASSERT_TRUE(f->valid);
+  EXPECT_EQ(f->truth, truth);
+  EXPECT_DOUBLE_EQ(f->stamp, 1.5);
+  EXPECT_EQ(f->cameras_used, 2);
+  ASSERT_EQ(f->weights.size(), 3u);
+  // ALGORITHMS.md 6 reference values.
+  EXPECT_NEAR(f->weights[0], 0.5895104895104895, 1e-12);
+  EXPECT_NEAR(f->weights[0] + f->weights[1], 1.0, 1e-12);
+  EXPECT_EQ(f->weights[2], 0.0);
+  EXPECT_NEAR(f->position.x(), 1.85392169, 1e-8);
+  EXPECT_NEAR(f->position.y(), 2.90970142, 1e-8);
+  EXPECT_NEAR(f->position.z(), 3.95112071, 1e-8);
+  EXPECT_NEAR(f->P(0, 0), 4.85392169, 1e-8);
+  EXPECT_NEAR(f->P(1, 1), 5.90970142, 1e-8);
+  EXPECT_NEAR(f->P(2, 2), 6.95112071, 1e-8);
+  // Orientation of the heaviest camera (k0, identity rotation): identity.
+  EXPECT_NEAR(f->orientation.angularDistance(Eigen::Quaterniond::Identity()), 0.0, 1e-12);
+}
+
+TEST(FusionCiStage, PkzWeightsByHand) {
+  StageRunner r(kLib, "fusion.ci", nlohmann::json::object(), rig3());  // default rule pkz
+  auto f = fused(r.tick(0, two_estimates(1, 2, nullptr)));
+  // s1 = tr(P1) + tr(K1) + Z1 = 15 + 0 + 1, s2 = 24 + 0 + 2, S = 42, N = 2:
+  // w_n = (S - s_n) / ((N - 1) S): w1 = 26/42, w2 = 16/42.
+  const double w1 = 26.0 / 42, w2 = 16.0 / 42;
+  EXPECT_NEAR(f->weights[0], w1, 1e-12);
+  EXPECT_NEAR(f->weights[1], w2, 1e-12);
+  const double a[] = {4, 5, 6}, b[] = {7, 8, 9}, x1[] = {1, 2, 3}, x2[] = {4, 5, 6};
+  for (int i = 0; i < 3; ++i) {
+    const double p = 1.0 / (w1 / a[i] + w2 / b[i]);       // diagonal CI per axis
+    EXPECT_NEAR(f->position(i), p * (w1 * x1[i] / a[i] + w2 * x2[i] / b[i]), 1e-12) << i;
+    EXPECT_NEAR(f->P(i, i), p, 1e-12) << i;
+  }
+}
+
+TEST(FusionNaiveStage, SumsInformation) {
+  StageRunner r(kLib, "fusion.naive", nlohmann::json::object(), rig3());
+  auto f = fused(r.tick(0, two_estimates(1, 2, nullptr)));
+  const double a[] = {4, 5, 6}, b[] = {7, 8, 9}, x1[] = {1, 2, 3}, x2[] = {4, 5, 6};
+  for (int i = 0; i < 3; ++i) {
+    const double p = 1.0 / (1 / a[i] + 1 / b[i]);
+    EXPECT_NEAR(f->position(i), p * (x1[i] / a[i] + x2[i] / b[i]), 1e-12);
+    EXPECT_NEAR(f->P(i, i), p, 1e-12);
+  }
+  EXPECT_EQ(f->weights, (std::vector<double>{1, 1, 0}));
+}
+
+TEST(FusionNearestCameraStage, TakesTheNearestCameraInTheWorldFrame) {
+  StageRunner r(kLib, "fusion.nearest_camera", nlohmann::json::object(), rig3());
+  auto f = fused(r.tick(0, two_estimates(3, 1, nullptr)));
+  EXPECT_TRUE(f->position.isApprox(Eigen::Vector3d(4, 5, 6), 1e-12));
+  EXPECT_TRUE(f->P.isApprox(Eigen::Vector3d(7, 8, 9).asDiagonal().toDenseMatrix(), 1e-12));
+  EXPECT_EQ(f->weights, (std::vector<double>{0, 1, 0}));
+  // k1's (identity) camera-frame orientation moved into the world: 90 degrees about z.
+  const Eigen::Quaterniond expected(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+  EXPECT_NEAR(f->orientation.angularDistance(expected), 0.0, 1e-12);
+}
+
+TEST(FusionCiStage, NoCameraGivesInvalidAndHoldLastCarriesThePosition) {
+  auto none = [] {
+    std::vector<MessagePtr> v;
+    for (int c = 0; c < 3; ++c) v.push_back(std::make_shared<TrackEstimate>());
+    return std::vector<std::vector<MessagePtr>>{v};
+  };
+  StageRunner plain(kLib, "fusion.ci", nlohmann::json::object(), rig3());
+  auto f = fused(plain.tick(0, none()));
+  EXPECT_FALSE(f->valid);
+  EXPECT_EQ(f->weights, (std::vector<double>{0, 0, 0}));
+  EXPECT_EQ(f->cameras_used, 0);
+
+  StageRunner hold(kLib, "fusion.ci", {{"rule", "improved_fast"}, {"hold_last", true}}, rig3());
+  const Eigen::Vector3d first = fused(hold.tick(0, two_estimates(1, 2, nullptr)))->position;
+  f = fused(hold.tick(1, none()));
+  EXPECT_FALSE(f->valid);
+  EXPECT_TRUE(f->position.isApprox(first));
+  EXPECT_NEAR(f->position.x(), 1.85392169, 1e-8);
+}
+
+TEST(FusionCiStage, UnknownRuleIsRejected) {
+  try {
+    StageRunner r(kLib, "fusion.ci", {{"rule", "pkzz"}}, rig3());
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    ASSERT_FALSE(e.problems().empty());
+    EXPECT_NE(e.problems()[0].to_string().find("/nodes/0/params/rule"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace rgbdflow::testing

@@ -1,0 +1,152 @@
+// markers.detect on the simulated five-camera lab (default_lab_cameras, the default trajectory
+// and light schedule: the room light is off from 13.5 s to 16.5 s, ticks 405-494), against the
+// ground truth: the true marker centres projected through each camera's TRUE pose into its IR
+// image (the depth grid the detector works on).
+#include "sim_frames.hpp"
+#include "stage_runner.hpp"
+
+#include <rgbdflow/capture/sim/lab_layout.hpp>
+#include <rgbdflow/capture/sim/simulator.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace rgbdflow::testing {
+namespace {
+
+namespace sim = capture::sim;
+
+struct Projected {
+  Eigen::Vector2d pixel;
+  double minor_px = 0;  // apparent minor axis of the marker disc, px
+};
+
+// Marker m fully visible to camera c: its centre and four rim points unoccluded and in range,
+// and the whole disc inside the image.
+bool fully_visible(const sim::MultiKinectSimulator& s, const sim::GroundTruth& gt, int c, int m, double radius,
+                   const Projected& px) {
+  const Intrinsics& k = s.cameras()[c].ir;
+  const double r_px = 0.5 * 2.0 * radius * k.fx /
+                      s.cameras()[c].sim.true_camera_to_world.inverse().apply(gt.markers[m]).z();
+  if (px.pixel.x() - r_px < 0 || px.pixel.y() - r_px < 0 || px.pixel.x() + r_px > k.width - 1 ||
+      px.pixel.y() + r_px > k.height - 1)
+    return false;
+  if (!s.marker_visible(gt, c, m)) return false;
+  for (int i = 0; i < 4; ++i) {
+    sim::GroundTruth rim = gt;
+    const double a = i * M_PI / 2;
+    rim.markers[m] = gt.markers[m] + 0.9 * radius * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+    if (!s.marker_visible(rim, c, m)) return false;
+  }
+  return true;
+}
+
+Projected project(const CameraSpec& cam, const Eigen::Vector3d& world, double radius) {
+  const RigidTransform w2c = cam.sim.true_camera_to_world.inverse();
+  const Eigen::Vector3d p = w2c.apply(world);
+  const Eigen::Vector3d up = w2c.R * Eigen::Vector3d::UnitZ();  // disc normal, camera frame
+  const double cos_view = std::abs(up.dot(p.normalized()));
+  return {cam.ir.project(p), 2.0 * radius * cam.ir.fx / p.z() * cos_view};
+}
+
+TEST(MarkersSim, FiveCameraLab600Ticks) {
+  const std::vector<CameraSpec> cams = sim::default_lab_cameras();
+  sim::SimConfig cfg;
+  sim::MultiKinectSimulator simulator(cfg, cams);
+  const auto rig = make_rig(cams);
+  std::vector<std::unique_ptr<StageRunner>> depth, detect;
+  for (int c = 0; c < 5; ++c) {
+    depth.push_back(std::make_unique<StageRunner>("depth.pipeline", nlohmann::json::object(), rig, c));
+    detect.push_back(std::make_unique<StageRunner>("markers.detect", nlohmann::json::object(), rig, c));
+  }
+  const double radius = cfg.robot.markers.radius;
+  int eligible[2] = {0, 0}, detected[2] = {0, 0};  // [light on, light off]
+  int centroid_checked = 0, within_1px = 0, front_wrong = 0, none_visible = 0, false_reports = 0;
+  double worst_px = 0;
+  std::vector<sim::SimFrame> frames;
+  for (std::uint64_t t = 0; t < 600; ++t) {
+    simulator.render(t, frames);
+    const sim::GroundTruth gt = simulator.truth(t);
+    const bool light = cfg.lighting.light_on(simulator.stamp(t));
+    for (int c = 0; c < 5; ++c) {
+      const auto pose = detect[c]->run<PoseMeasurement>(t, {depth[c]->run<DepthFrame>(t, {frame_message(frames[c])})});
+      int visible = 0;
+      double smallest = 1e9;
+      std::array<Projected, 3> truth_px;
+      for (int m = 0; m < 3; ++m) {
+        truth_px[m] = project(cams[c], gt.markers[m], radius);
+        if (simulator.marker_visible(gt, c, m)) ++visible;
+        smallest = std::min(smallest, truth_px[m].minor_px);
+      }
+      if (visible == 0) {
+        ++none_visible;
+        if (pose->valid) ++false_reports;
+        continue;
+      }
+      if (visible < 3 || smallest < 10.0) continue;
+      bool full = true;
+      for (int m = 0; m < 3; ++m) full = full && fully_visible(simulator, gt, c, m, radius, truth_px[m]);
+      if (!full) continue;
+      ++eligible[light ? 0 : 1];
+      if (!pose->valid) continue;
+      ++detected[light ? 0 : 1];
+      ASSERT_EQ(pose->markers.size(), 3u);
+      for (int m = 0; m < 3; ++m) {
+        // Nearest true centre; the front marker must be the true front one.
+        int best = 0;
+        for (int k = 1; k < 3; ++k)
+          if ((pose->markers[m].centroid - truth_px[k].pixel).norm() <
+              (pose->markers[m].centroid - truth_px[best].pixel).norm())
+            best = k;
+        if (m == 0 && best != 0) ++front_wrong;
+        const double e = (pose->markers[m].centroid - truth_px[best].pixel).norm();
+        worst_px = std::max(worst_px, e);
+        if (e <= 1.0) ++within_1px;
+        EXPECT_LE(e, 3.0) << "camera " << c << " tick " << t << " marker " << m;
+        ++centroid_checked;
+      }
+    }
+  }
+  const double rate_on = static_cast<double>(detected[0]) / eligible[0];
+  const double rate_off = static_cast<double>(detected[1]) / eligible[1];
+  std::cout << "eligible camera-frames (all three fully visible, minor axis >= 10 px): light on " << eligible[0]
+            << ", detected " << rate_on * 100 << " %; light off " << eligible[1] << ", detected "
+            << rate_off * 100 << " %\n"
+            << "centroids checked " << centroid_checked << ", within 1 px " << 100.0 * within_1px / centroid_checked << " %, worst " << worst_px << " px; front wrong "
+            << front_wrong << "; camera-frames with no marker visible " << none_visible
+            << ", poses reported there " << false_reports << "\n";
+  ASSERT_GT(eligible[0], 500);
+  ASSERT_GT(eligible[1], 100);
+  EXPECT_GE(rate_on, 0.99);
+  EXPECT_GE(rate_off, 0.95);
+  // Within 1 px except where IR interference (3 x 3 clusters without depth, hence without
+  // registered colour) bites into a marker seen by several cameras: with the simulator's
+  // interference off every fully visible marker is within 1 px.
+  EXPECT_GE(static_cast<double>(within_1px) / centroid_checked, 0.95);
+  EXPECT_EQ(front_wrong, 0);
+  EXPECT_EQ(false_reports, 0);
+}
+
+TEST(MarkersSim, NoMarkerReportedWithoutTheRobot) {
+  const std::vector<CameraSpec> cams = sim::default_lab_cameras();
+  sim::SimConfig cfg;
+  cfg.render_robot = false;
+  sim::MultiKinectSimulator simulator(cfg, cams);
+  const auto rig = make_rig(cams);
+  std::vector<sim::SimFrame> frames;
+  for (int c = 0; c < 5; ++c) {
+    StageRunner depth("depth.pipeline", nlohmann::json::object(), rig, c);
+    StageRunner detect("markers.detect", nlohmann::json::object(), rig, c);
+    StageRunner blob("markers.detect", {{"single_blob", true}}, rig, c);
+    for (std::uint64_t t = 0; t < 500; t += 25) {  // light on and off
+      simulator.render(t, frames);
+      const auto d = depth.run<DepthFrame>(t, {frame_message(frames[c])});
+      EXPECT_FALSE(detect.run<PoseMeasurement>(t, {d})->valid) << "camera " << c << " tick " << t;
+      EXPECT_FALSE(blob.run<PoseMeasurement>(t, {d})->valid) << "camera " << c << " tick " << t;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rgbdflow::testing
