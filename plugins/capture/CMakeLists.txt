@@ -12,7 +12,7 @@ if(TARGET rgbdflow_core)
   rgbdflow_add_library(rgbdflow_capture_io
     SOURCES src/recording.cpp src/tum.cpp src/fakenect_format.cpp src/rig_files.cpp
     PUBLIC_LIBS rgbdflow_core rgbdflow_sim ${OpenCV_LIBS}
-    PRIVATE_LIBS fmt::fmt)
+    PRIVATE_LIBS rgbdflow_depth_algo fmt::fmt)
 
   # Writes graphs/rigs/*.json: rgbdflow_write_rigs ${PROJECT_SOURCE_DIR}/graphs/rigs
   add_executable(rgbdflow_write_rigs tools/write_rigs.cpp)

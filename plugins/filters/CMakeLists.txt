@@ -21,6 +21,6 @@ rgbdflow_warnings(rgbdflow_filters_track)
 # Stage adapters: filters.robust_hinf, filters.kalman, filters.none.
 if(TARGET rgbdflow_core)
   rgbdflow_add_plugin(rgbdflow-filters
-    SOURCES src/track_stage.cpp src/robust_hinf_stage.cpp src/kalman_stage.cpp src/none_stage.cpp
+    SOURCES src/track_stage.cpp src/robust_hinf_stage.cpp src/kalman_stage.cpp src/none_stage.cpp src/tune_stage.cpp
     LIBS rgbdflow_filters_track spdlog::spdlog)
 endif()

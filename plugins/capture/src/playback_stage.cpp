@@ -18,6 +18,8 @@ StageInfo PlaybackStage::info() {
       .param("format", Param::string_enum({"auto", "rgbdflow", "tum"}, "auto").describe("recording format"))
       .param("realtime", Param::boolean(false).describe("pace frames to their recorded stamps (also with --realtime)"))
       .param("skip_corrupt", Param::boolean(false).describe("deliver corrupt frames as delivered=false and count them instead of failing"))
+      .param("preload", Param::boolean(false).describe(
+                            "decode the whole recording into memory at configure (benchmarks: no disk or PNG decoding per tick)"))
       .stateful();
 }
 
@@ -57,6 +59,33 @@ void PlaybackStage::configure(const nlohmann::json& params, const StageContext& 
     count_ = tum_->frames().size();
     if (count_) first_stamp_ = tum_->frames()[0].stamp;
   }
+  preload_ = params["preload"].get<bool>();
+  cameras_ = rig.cameras.size();
+  if (preload_) {
+    preloaded_.resize(count_ * cameras_);
+    for (std::size_t i = 0; i < count_; ++i) {
+      const double stamp = recording_ ? recording_->stamp(i) : tum_->frames()[i].stamp;
+      for (std::size_t c = 0; c < cameras_; ++c) load_frame(i, c, stamp, preloaded_[i * cameras_ + c]);
+    }
+    spdlog::info("{}: preloaded {} ticks x {} cameras", node_, count_, cameras_);
+  }
+}
+
+void PlaybackStage::load_frame(std::size_t i, std::size_t c, double stamp, RgbdFrame& f) {
+  try {
+    if (recording_) {
+      recording_->load(i, camera_map_[c], f);
+    } else {
+      load_tum(i, f, fmt::format("frame {} (stamp {:.6f})", i, stamp));
+    }
+  } catch (const CorruptFrame& e) {
+    if (!skip_corrupt_) throw;
+    spdlog::warn("{}: {}; delivered=false", node_, e.what());
+    ++corrupt_;
+    f.delivered = false;
+    f.depth.release();
+    f.bgr.release();
+  }
 }
 
 void PlaybackStage::load_tum(std::size_t i, RgbdFrame& f, const std::string& what) const {
@@ -91,23 +120,12 @@ void PlaybackStage::process(StageIO& io) {
   }
   if (realtime_) pacer_.wait(stamp - first_stamp_);
   for (std::size_t c = 0; c < ncam; ++c) {
-    auto f = std::make_shared<RgbdFrame>();
+    // Preloaded: a new message whose cv::Mat headers share the decoded pixels (messages are
+    // immutable downstream, so sharing is safe; emit() sets the tick on the fresh message).
+    auto f = preload_ ? std::make_shared<RgbdFrame>(preloaded_[i * cameras_ + c]) : std::make_shared<RgbdFrame>();
+    if (!preload_) load_frame(i, c, stamp, *f);
     f->stamp = stamp;
     f->truth = truth;
-    try {
-      if (recording_) {
-        recording_->load(i, camera_map_[c], *f);
-      } else {
-        load_tum(i, *f, fmt::format("frame {} (stamp {:.6f})", i, stamp));
-      }
-    } catch (const CorruptFrame& e) {
-      if (!skip_corrupt_) throw;
-      spdlog::warn("{}: {}; delivered=false", node_, e.what());
-      ++corrupt_;
-      f->delivered = false;
-      f->depth.release();
-      f->bgr.release();
-    }
     io.emit(0, c, std::move(f));
   }
   auto out = std::make_shared<GroundTruth>(*truth);

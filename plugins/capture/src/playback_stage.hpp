@@ -10,6 +10,11 @@
 //          realtime     boolean, default false  pace to the recorded stamps (also --realtime)
 //          skip_corrupt boolean, default false  a frame that does not decode is delivered=false
 //                                               and counted (logged at finish) instead of failing
+//          preload      boolean, default false  decode every frame into memory at configure, so
+//                                               process() does no disk I/O or PNG decoding
+//                                               (benchmarks); each tick's messages then share the
+//                                               decoded pixels (no copy). Memory: about 1.5 MB
+//                                               per camera-frame at 640 x 480.
 // Cameras of the graph's rig are matched to recorded cameras by id (TUM: the rig's only camera).
 // Playback tick i is the i-th recorded tick; frames_available() is the number of recorded ticks.
 // Example: {"id": "play", "stage": "capture.playback", "params": {"path": "../out/sim_record/recording"}}
@@ -42,6 +47,8 @@ class PlaybackStage final : public Stage {
 
  private:
   void load_tum(std::size_t i, RgbdFrame& f, const std::string& what) const;
+  // Decodes camera c's frame of playback index i into f (corrupt frames per skip_corrupt).
+  void load_frame(std::size_t i, std::size_t c, double stamp, RgbdFrame& f);
 
   std::string node_;
   std::unique_ptr<RecordingReader> recording_;
@@ -53,6 +60,9 @@ class PlaybackStage final : public Stage {
   std::uint64_t corrupt_ = 0;
   bool skip_corrupt_ = false;
   bool realtime_ = false;
+  bool preload_ = false;
+  std::vector<RgbdFrame> preloaded_;  // [i * cameras + c] when preload_: decoded once at configure
+  std::size_t cameras_ = 0;
   double first_stamp_ = 0.0;
   Pacer pacer_;
 };

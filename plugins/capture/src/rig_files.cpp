@@ -1,9 +1,23 @@
 #include <rgbdflow/capture/rig_files.hpp>
+#include <rgbdflow/capture/sim/calibration.hpp>
 #include <rgbdflow/capture/sim/lab_layout.hpp>
+#include <rgbdflow/depth/depth_calibration.hpp>
 
 #include <cmath>
 
 namespace rgbdflow::capture {
+
+std::vector<CameraSpec> with_fitted_corrections(std::vector<CameraSpec> cameras, int degree) {
+  for (auto& cam : cameras) {
+    std::vector<depth::DepthPair> pairs;
+    for (const auto& s : sim::calibration_samples(cam)) pairs.push_back({cam.id, s.z_measured, s.z_true, s.raw});
+    depth::DepthFitOptions opt;
+    opt.degree = degree;
+    opt.ir = cam.ir;
+    cam.correction = depth::fit_depth_correction(pairs, opt).correction;
+  }
+  return cameras;
+}
 
 std::vector<CameraSpec> lab6_cameras() {
   std::vector<CameraSpec> cams = sim::default_lab_cameras();
@@ -25,9 +39,12 @@ std::vector<CameraSpec> lab6_cameras() {
 
 std::map<std::string, nlohmann::json> shipped_rigs() {
   std::map<std::string, nlohmann::json> rigs;
-  rigs["lab5"] = sim::rig_json(sim::default_lab_cameras(), "lab5");
-  rigs["lab6"] = sim::rig_json(lab6_cameras(), "lab6");
-  rigs["single"] = sim::rig_json({sim::default_lab_cameras()[0]}, "single");
+  // The lab rigs carry the depth correction fitted to each simulated sensor, as a user would get
+  // it from `rgbdflow calibrate-depth` on the simulator's calibration CSV.
+  const auto lab5 = with_fitted_corrections(sim::default_lab_cameras());
+  rigs["lab5"] = sim::rig_json(lab5, "lab5");
+  rigs["lab6"] = sim::rig_json(with_fitted_corrections(lab6_cameras()), "lab6");
+  rigs["single"] = sim::rig_json({lab5[0]}, "single");
   const nlohmann::json tum_k = {{"width", 640}, {"height", 480}, {"fx", 517.306408}, {"fy", 516.469215},
                                 {"cx", 318.643040}, {"cy", 255.313989}};
   const nlohmann::json identity = {{"R", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, {"T", {0, 0, 0}}};

@@ -5,6 +5,10 @@
 //                    calibrated camera_to_world before comparing)
 // Outputs: none; at finish accuracy_<label>.json and accuracy_<label>.md in the output folder.
 // Params:  label     string, default "run" (file names and table title)
+//          camera_ticks  "measured" (default) | "estimated": per-camera errors over the ticks where
+//                    the camera measured the robot (so raw, KF and RF rows compare the same ticks),
+//                    or over every tick with a valid estimate (predictions while coasting too).
+//                    The fused error always counts every tick with a valid fused estimate.
 // Definitions (a tick counts when a message carries valid truth, taken from the fused input or
 //   else from the first camera's):
 //   error e = estimate - truth (world, m) on ticks where the estimate is valid;
@@ -64,11 +68,14 @@ class AccuracyStage final : public Stage {
         .optional_input<FusedEstimate>("fused", "fused estimate (world frame)")
         .per_camera_input<TrackEstimate>("estimates", "each camera's track (camera frame)")
         .param("label", Param::string("run").describe("names accuracy_<label>.json/.md and the table"))
+        .param("camera_ticks", Param::string_enum({"measured", "estimated"}, "measured")
+                                   .describe("per-camera errors over measured ticks, or over every tick with an estimate"))
         .stateful();
   }
 
   void configure(const nlohmann::json& params, const StageContext& ctx) override {
     label_ = params.at("label").get<std::string>();
+    measured_only_ = params.at("camera_ticks") == "measured";
     if (label_.empty() || label_.find_first_of("/\\") != std::string::npos) {
       throw std::invalid_argument("label = '" + label_ + "'. Violated constraint: a non-empty file name part");
     }
@@ -98,8 +105,10 @@ class AccuracyStage final : public Stage {
       if (!io.connected(1, c)) continue;
       const auto e = io.input<TrackEstimate>(1, c);
       if (!e || !e->valid) continue;
-      const Eigen::Vector3d p = rig_->cameras[c].camera_to_world.apply(e->x.head<3>());
-      s.add(p - truth->position);
+      if (!measured_only_ || e->measured) {
+        const Eigen::Vector3d p = rig_->cameras[c].camera_to_world.apply(e->x.head<3>());
+        s.add(p - truth->position);
+      }
       ++s.valid_any;
       if (visible) ++s.tracked_visible;
       if (own) ++s.tracked_own;
@@ -173,7 +182,7 @@ class AccuracyStage final : public Stage {
       }
       s += "\n";
     }
-    s += "| ticks estimated |";
+    s += measured_only_ ? "| ticks compared (cameras: measured) |" : "| ticks compared |";
     for (const ErrorStats* st : stats) s += fmt::format(" {} |", st->n);
     s += "\n| tracked fraction |";
     for (const ErrorStats* st : stats) {
@@ -187,6 +196,7 @@ class AccuracyStage final : public Stage {
   }
 
   std::string label_;
+  bool measured_only_ = true;
   std::shared_ptr<const Rig> rig_;
   std::filesystem::path out_dir_;
   std::vector<ErrorStats> cameras_;

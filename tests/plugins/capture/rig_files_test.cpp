@@ -18,7 +18,7 @@ nlohmann::json read(const std::string& name) {
 }
 
 TEST(RigFiles, Lab5IsTheDefaultLabLayout) {
-  EXPECT_EQ(read("lab5"), sim::rig_json(sim::default_lab_cameras(), "lab5"))
+  EXPECT_EQ(read("lab5"), sim::rig_json(with_fitted_corrections(sim::default_lab_cameras()), "lab5"))
       << "graphs/rigs/lab5.json is stale: run rgbdflow_write_rigs graphs/rigs";
 }
 

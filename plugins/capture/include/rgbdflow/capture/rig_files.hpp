@@ -18,6 +18,11 @@ namespace rgbdflow::capture {
 // looking at the room centre (fills the corner the five leave thinnest).
 std::vector<CameraSpec> lab6_cameras();
 
+// The cameras with each one's depth correction (degree-`degree` Chebyshev fit and residual
+// covariance K_n) fitted to the simulator's calibration pairs of that sensor
+// (sim::calibration_samples, depth::fit_depth_correction).
+std::vector<CameraSpec> with_fitted_corrections(std::vector<CameraSpec> cameras, int degree = 8);
+
 // Every shipped rig file by name ("lab5", "lab6", "single", "tum_fr1") and its document.
 std::map<std::string, nlohmann::json> shipped_rigs();
 

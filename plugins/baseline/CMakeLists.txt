@@ -1,0 +1,9 @@
+# The baseline stages (plugin rgbdflow-baseline): the per-camera depth and marker work written
+# "the obvious way", one OpenCV call per step over the whole frame. They exist to be measured
+# against depth.pipeline and markers.detect (bench/pipeline, docs/performance.md); the graph
+# graphs/five_kinect_baseline.json swaps them in.
+if(TARGET rgbdflow_core AND TARGET rgbdflow_depth_algo AND TARGET rgbdflow_markers_algo)
+  rgbdflow_add_plugin(rgbdflow-baseline
+    SOURCES src/baseline_depth_stage.cpp src/baseline_markers_stage.cpp
+    LIBS rgbdflow_depth_algo rgbdflow_markers_algo)
+endif()
