@@ -229,8 +229,10 @@ struct Executor::Impl {
       ctx.realtime = options.realtime;
       try {
         n->stage->configure(n->spec->params, ctx);
-      } catch (const InputError&) {
-        throw;
+      } catch (const InputError& e) {
+        std::vector<Problem> problems = e.problems();
+        for (auto& p : problems) p.message += fmt::format(" (while configuring node '{}' (stage {}))", n->spec->id, n->spec->stage);
+        throw InputError(std::move(problems));
       } catch (const std::exception& ex) {
         throw InputError(n->spec->origin.file, n->spec->origin.pointer,
                          fmt::format("node '{}' (stage {}) refused its configuration: {}", n->spec->id, n->spec->stage, ex.what()));

@@ -491,7 +491,9 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
           node.on_error = s.value.is_string() ? s.value.get<std::string>() : "";
         } else {
           const auto dot = s.key.find('.');
-          if (dot == std::string::npos) {
+          if (dot == std::string::npos && s.value.is_null()) {
+            params.erase(s.key);  // "node.param=null" removes a parameter (e.g. after a stage swap)
+          } else if (dot == std::string::npos) {
             params[s.key] = s.value;
           } else {
             // node.param.sub=value: nested object field.

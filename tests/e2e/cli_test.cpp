@@ -1,0 +1,242 @@
+// End-to-end: the rgbdflow command on the shipped graphs, as a user runs it. Each test checks a
+// claim of the README or the issues against ground truth or an independent run.
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <set>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const fs::path kSource = RGBDFLOW_SOURCE_DIR;
+const fs::path kCli = RGBDFLOW_CLI;
+
+struct Result {
+  int code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+// Runs the CLI from the source folder (graphs use paths relative to their own folder).
+Result rgbdflow(const std::string& args) {
+  const fs::path log = fs::temp_directory_path() / ("rgbdflow_e2e_" + std::to_string(::getpid()) + ".log");
+  const std::string cmd = "cd '" + kSource.string() + "' && '" + kCli.string() + "' " + args + " > '" + log.string() + "' 2>&1";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.output = ss.str();
+  fs::remove(log);
+  return r;
+}
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+json accuracy(const fs::path& out, const std::string& label) { return json::parse(read_file(out / ("accuracy_" + label + ".json"))); }
+
+class E2E : public ::testing::Test {
+ protected:
+  E2E() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    out_ = fs::temp_directory_path() / ("rgbdflow_e2e_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(out_);
+  }
+  ~E2E() override { fs::remove_all(out_); }
+  fs::path out_;
+};
+
+// The README's main job, the issue's accuracy claim: the default 900-tick five-camera run tracks
+// the robot with fused RF + CI (pkz) RMS <= 0.03 m, and on >= 99% of the ticks where some camera
+// sees all three markers; it writes the TUM trajectories with the same timestamps, and the plots.
+TEST_F(E2E, FiveKinectDefaultRunMeetsTheAccuracyTarget) {
+  const Result r = rgbdflow("run graphs/five_kinect.json -q --out '" + out_.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json a = accuracy(out_, "rf");
+  EXPECT_EQ(a["ticks_with_truth"], 900);
+  const json& fused = a["results"]["fused"];
+  EXPECT_LE(fused["rms_overall"].get<double>(), 0.03);
+  EXPECT_GE(fused["tracked_fraction"].get<double>(), 0.99);
+  // fused.tum: one line per tick with an estimate; ground_truth.tum: one per tick; same stamps.
+  std::ifstream f(out_ / "fused.tum"), g(out_ / "ground_truth.tum");
+  std::string lf, lg;
+  int nf = 0, ng = 0;
+  std::vector<std::string> stamps_f, stamps_g;
+  while (std::getline(f, lf))
+    if (!lf.empty() && lf[0] != '#') {
+      ++nf;
+      stamps_f.push_back(lf.substr(0, lf.find(' ')));
+    }
+  while (std::getline(g, lg))
+    if (!lg.empty() && lg[0] != '#') {
+      ++ng;
+      stamps_g.push_back(lg.substr(0, lg.find(' ')));
+    }
+  EXPECT_EQ(ng, 900);
+  EXPECT_EQ(nf, static_cast<int>(fused["ticks_estimated"].get<double>()));
+  for (const auto& s : stamps_f) EXPECT_NE(std::find(stamps_g.begin(), stamps_g.end(), s), stamps_g.end()) << s;
+  EXPECT_TRUE(fs::exists(out_ / "stats.json"));
+  EXPECT_TRUE(fs::exists(out_ / "trajectory.csv"));
+}
+
+TEST_F(E2E, SameSeedGivesIdenticalOutputs) {
+  const fs::path a = out_ / "a", b = out_ / "b";
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 120 --out '" + a.string() + "'").code, 0);
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 120 --out '" + b.string() + "'").code, 0);
+  for (const char* f : {"fused.tum", "ground_truth.tum", "trajectory.csv", "accuracy_rf.json", "accuracy_kf.json", "accuracy_raw.json"})
+    EXPECT_EQ(read_file(a / f), read_file(b / f)) << f;
+  // A different seed gives a different run.
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 120 --set sim.seed=2 --out '" + (out_ / "c").string() + "'").code, 0);
+  EXPECT_NE(read_file(a / "fused.tum"), read_file(out_ / "c" / "fused.tum"));
+}
+
+TEST_F(E2E, SixCameraAndOneCameraRigsRunTheSameGraph) {
+  // graphs/six_kinect.json and single_kinect.json only change the rig of five_kinect.json.
+  for (const auto& [graph, cameras] : std::vector<std::pair<std::string, int>>{{"six_kinect", 6}, {"single_kinect", 1}}) {
+    const fs::path o = out_ / graph;
+    const Result r = rgbdflow("run graphs/" + graph + ".json -q --frames 150 --out '" + o.string() + "'");
+    ASSERT_EQ(r.code, 0) << graph << ": " << r.output;
+    const json a = accuracy(o, "rf");
+    EXPECT_EQ(static_cast<int>(a["results"].size()), cameras + 1) << graph;  // cameras + fused
+    EXPECT_GT(a["results"]["fused"]["ticks_estimated"].get<double>(), 0) << graph;
+  }
+}
+
+TEST_F(E2E, FusedTrackGoesOnWhileOneCameraStopsFor100Ticks) {
+  const Result r = rgbdflow("run graphs/five_kinect_dropout.json -q --frames 700 --out '" + out_.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json a = accuracy(out_, "rf");
+  EXPECT_GE(a["results"]["fused"]["tracked_fraction"].get<double>(), 0.99);
+  EXPECT_LE(a["results"]["fused"]["rms_overall"].get<double>(), 0.03);
+  // The stopped camera k1 has no measurement for those 100 ticks: compare with the full run.
+  const fs::path full = out_ / "full";
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 700 --out '" + full.string() + "'").code, 0);
+  const double with_drop = a["results"]["k1"]["ticks_estimated"].get<double>();
+  const double without = accuracy(full, "rf")["results"]["k1"]["ticks_estimated"].get<double>();
+  EXPECT_LT(with_drop, without);
+  // During (400-499) and after (500-699) the dropout every tick has a fused estimate, and the
+  // error after it is as small as the whole run's target.
+  std::ifstream csv(out_ / "trajectory.csv");
+  std::string line;
+  std::getline(csv, line);
+  ASSERT_EQ(line.rfind("tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z", 0), 0u) << line;
+  double sum_sq = 0;
+  int after = 0, valid_during = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    const int tick = std::stoi(f[0]);
+    if (tick >= 400 && tick < 500 && f[5] == "1") ++valid_during;
+    if (tick >= 500) {
+      ASSERT_EQ(f[5], "1") << "tick " << tick;
+      for (int i = 9; i < 12; ++i) sum_sq += std::stod(f[static_cast<std::size_t>(i)]) * std::stod(f[static_cast<std::size_t>(i)]);
+      ++after;
+    }
+  }
+  EXPECT_EQ(valid_during, 100);
+  ASSERT_EQ(after, 200);
+  EXPECT_LE(std::sqrt(sum_sq / after), 0.03);
+}
+
+TEST_F(E2E, ValidateReportsEveryMistakeWithItsPointerAndExits2) {
+  fs::create_directories(out_);
+  std::ofstream(out_ / "bad.json") << R"({
+    "extends": ")" + (kSource / "graphs" / "five_kinect.json").string() + R"(",
+    "nodes": [{"id": "fusion", "params": {"rule": "pkzz"}}, {"id": "trajectory", "stage": "eval.trajectorie"}],
+    "per_camera": {"nodes": [{"id": "rf_${camera}", "params": {"theta": -1}}]}
+  })";
+  const Result r = rgbdflow("validate '" + (out_ / "bad.json").string() + "'");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("/nodes/0/params/rule = \"pkzz\". Expected one of"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("/nodes/1/stage: no stage 'eval.trajectorie'; did you mean 'eval.trajectory'?"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("/per_camera/nodes/0/params/theta = -1. Violated constraint: theta > 0 (stage filters.robust_hinf, node rf_k0)."),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("problems"), std::string::npos);
+}
+
+TEST_F(E2E, ExitCodes) {
+  EXPECT_EQ(rgbdflow("validate graphs/five_kinect.json").code, 0);
+  EXPECT_EQ(rgbdflow("run graphs/nonexistent.json").code, 2);
+  EXPECT_EQ(rgbdflow("run graphs/five_kinect.json --set nosuchnode.x=1").code, 2);
+  EXPECT_EQ(rgbdflow("frobnicate").code, 2);
+  EXPECT_EQ(rgbdflow("--help").code, 0);
+  // A stage refusing its configuration (a folder that is no recording) is bad input: exit 2.
+  fs::create_directories(out_ / "empty");
+  Result r = rgbdflow("run graphs/playback.json -q --set 'play.path=" + (out_ / "empty").string() + "' --out '" +
+                      (out_ / "o").string() + "'");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("node 'play' (stage capture.playback)"), std::string::npos) << r.output;
+  // A run that fails on the way (a truncated frame of a recording) exits with 3, naming node, stage,
+  // tick and file.
+  ASSERT_EQ(rgbdflow("run graphs/sim_record.json -q --frames 6 --out '" + (out_ / "rec").string() + "'").code, 0);
+  const fs::path png = out_ / "rec" / "recording" / "k0" / "depth" / "3.png";
+  ASSERT_TRUE(fs::exists(png));
+  fs::resize_file(png, fs::file_size(png) / 2);
+  r = rgbdflow("run graphs/playback.json -q --set 'play.path=" + (out_ / "rec" / "recording").string() + "' --out '" +
+               (out_ / "o2").string() + "'");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("node 'play' (stage capture.playback) failed at tick 3"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("3.png"), std::string::npos) << r.output;
+  // The CSV written before the failure is complete: whole lines, ticks 0, 1, ... in order, none at
+  // or after the failing tick (ticks in flight at the failure may be cut, never half-written).
+  const std::string csv = read_file(out_ / "o2" / "frames_k1.csv");
+  ASSERT_FALSE(csv.empty());
+  EXPECT_EQ(csv.back(), '\n');
+  std::stringstream lines(csv);
+  std::string header, line;
+  std::getline(lines, header);
+  const auto columns = std::count(header.begin(), header.end(), ',');
+  int expected_tick = 0;
+  while (std::getline(lines, line)) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), columns) << line;
+    EXPECT_EQ(std::stoi(line.substr(0, line.find(','))), expected_tick++);
+  }
+  EXPECT_LE(expected_tick, 3);
+}
+
+TEST_F(E2E, PluginsJsonListsEveryShippedStageWithPortsAndSchemas) {
+  const Result r = rgbdflow("plugins --json");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json j = json::parse(r.output);
+  std::set<std::string> names;
+  for (const auto& s : j["stages"]) {
+    names.insert(s["name"]);
+    EXPECT_TRUE(s.contains("inputs") && s.contains("outputs") && s["params"].contains("properties")) << s["name"];
+  }
+  for (const char* n : {"capture.simulator", "capture.playback", "depth.pipeline", "markers.detect", "filters.robust_hinf",
+                        "filters.kalman", "filters.none", "fusion.ci", "fusion.naive", "fusion.nearest_camera", "eval.accuracy",
+                        "eval.trajectory", "io.recorder", "io.csv"})
+    EXPECT_TRUE(names.count(n)) << n;
+  EXPECT_TRUE(j["rejected"].empty()) << j["rejected"].dump();
+}
+
+TEST_F(E2E, RecordingPlayedBackGivesTheSameResultsAsTheSimulator) {
+  const fs::path rec = out_ / "rec";
+  ASSERT_EQ(rgbdflow("run graphs/sim_record.json -q --frames 60 --out '" + rec.string() + "'").code, 0);
+  const fs::path direct = out_ / "direct", played = out_ / "played";
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 60 --out '" + direct.string() + "'").code, 0);
+  const Result r = rgbdflow("run graphs/five_kinect.json -q --frames 60 --set sim.stage=capture.playback --set sim.seed=null "
+                            "--set sim.motion=null --set 'sim.path=" + (rec / "recording").string() + "' --out '" +
+                            played.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"fused.tum", "ground_truth.tum", "accuracy_rf.json", "accuracy_raw.json"})
+    EXPECT_EQ(read_file(direct / f), read_file(played / f)) << f;
+}
+
+}  // namespace
