@@ -228,7 +228,7 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
         json rj = {{"name", name}, {"values", json::object()}};
         for (const auto& k : axis_keys) {
           const double v = accuracy.count(src) ? metric(accuracy[src], "fused", k) : std::nan("");
-          cells.push_back(cell(v, 3));
+          cells.push_back(cell(v, 4));
           rj["values"][k] = std::isnan(v) ? json(nullptr) : json(v);
         }
         const double tr = accuracy.count(src) ? metric(accuracy[src], "fused", "tracked_fraction") : std::nan("");

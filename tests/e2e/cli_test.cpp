@@ -239,4 +239,20 @@ TEST_F(E2E, RecordingPlayedBackGivesTheSameResultsAsTheSimulator) {
     EXPECT_EQ(read_file(direct / f), read_file(played / f)) << f;
 }
 
+TEST_F(E2E, AblateWritesThePapersTables) {
+  const Result r = rgbdflow("ablate graphs/ablation/paper.json --frames 150 --out '" + out_.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string md = read_file(out_ / "tables.md");
+  for (const char* t : {"TABLE 3.", "TABLE 4.", "TABLE 5.", "TABLE 6.", "Table 7.", "Table 8.", "Table 9."})
+    EXPECT_NE(md.find(t), std::string::npos) << t;
+  const json j = json::parse(read_file(out_ / "tables.json"));
+  ASSERT_EQ(j["tables"].size(), 7u);
+  // Table 6 rows (raw, RF, KF) have a value for each of the five cameras; Table 9's CI + RF row
+  // equals the fused RMS of that run's accuracy file.
+  for (const auto& row : j["tables"][3]["rows"]) EXPECT_EQ(row["values"].size(), 5u);
+  const json acc = accuracy(out_ / "paper", "ci_pkz_rf");
+  EXPECT_DOUBLE_EQ(j["tables"][6]["rows"][0]["values"]["rms_overall"].get<double>(),
+                   acc["results"]["fused"]["rms_overall"].get<double>());
+}
+
 }  // namespace
