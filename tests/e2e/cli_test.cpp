@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <set>
@@ -25,10 +26,12 @@ struct Result {
   std::string output;  // stdout and stderr together
 };
 
-// Runs the CLI from the source folder (graphs use paths relative to their own folder).
-Result rgbdflow(const std::string& args) {
+// Runs a shell script in the source folder (graphs use paths relative to their own folder),
+// with $RGBDFLOW naming the CLI; captures stdout and stderr together.
+Result shell(const std::string& script) {
   const fs::path log = fs::temp_directory_path() / ("rgbdflow_e2e_" + std::to_string(::getpid()) + ".log");
-  const std::string cmd = "cd '" + kSource.string() + "' && '" + kCli.string() + "' " + args + " > '" + log.string() + "' 2>&1";
+  const std::string cmd = "cd '" + kSource.string() + "' && ( RGBDFLOW='" + kCli.string() + "'; " + script + " ) > '" +
+                          log.string() + "' 2>&1";
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -39,6 +42,8 @@ Result rgbdflow(const std::string& args) {
   fs::remove(log);
   return r;
 }
+
+Result rgbdflow(const std::string& args) { return shell("\"$RGBDFLOW\" " + args); }
 
 std::string read_file(const fs::path& p) {
   std::ifstream in(p);
@@ -237,6 +242,32 @@ TEST_F(E2E, RecordingPlayedBackGivesTheSameResultsAsTheSimulator) {
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"fused.tum", "ground_truth.tum", "accuracy_rf.json", "accuracy_raw.json"})
     EXPECT_EQ(read_file(direct / f), read_file(played / f)) << f;
+}
+
+TEST_F(E2E, CtrlCStopsARunWithinASecondWithCompleteOutputs) {
+  // SIGINT after 3 s of an endless run (frames 0 = until stopped).
+  const auto t0 = std::chrono::steady_clock::now();
+  const Result r = shell("\"$RGBDFLOW\" run graphs/five_kinect.json -q --frames 1000000 --out '" + out_.string() +
+                         "' & pid=$!; sleep 3; kill -INT $pid; wait $pid");
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_LT(secs, 3.0 + 1.0) << r.output;
+  EXPECT_NE(r.output.find("stopped after"), std::string::npos) << r.output;
+  const json stats = json::parse(read_file(out_ / "stats.json"));
+  EXPECT_TRUE(stats["stopped"].get<bool>());
+  const auto ticks = stats["ticks"].get<int>();
+  EXPECT_GT(ticks, 0);
+  // Every file is complete up to the last tick: one ground-truth line per completed tick, each
+  // with 8 fields.
+  std::ifstream g(out_ / "ground_truth.tum");
+  int lines = 0;
+  for (std::string line; std::getline(g, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ' '), 7) << line;
+    ++lines;
+  }
+  EXPECT_EQ(lines, ticks);
+  EXPECT_TRUE(fs::exists(out_ / "accuracy_rf.json"));
 }
 
 TEST_F(E2E, AblateWritesThePapersTables) {
