@@ -19,6 +19,8 @@ function(rgbdflow_add_plugin name)
   else()
     target_link_libraries(${name} PRIVATE rgbdflow_core Boost::headers ${A_LIBS})
   endif()
+  # Only the libraries the plugin really uses become its dependencies.
+  target_link_options(${name} PRIVATE -Wl,--as-needed)
   set_target_properties(${name} PROPERTIES
     CXX_VISIBILITY_PRESET hidden
     VISIBILITY_INLINES_HIDDEN ON

@@ -1,5 +1,8 @@
 // Marker steps at 640 x 480, one thread: a textured background, the robot's three yellow
 // markers and a few distractors.
+#include <rgbdflow/capture/sim/lab_layout.hpp>
+#include <rgbdflow/capture/sim/simulator.hpp>
+#include <rgbdflow/depth/depth_pipeline.hpp>
 #include <rgbdflow/markers/marker_detector.hpp>
 
 #include <benchmark/benchmark.h>
@@ -66,6 +69,59 @@ void BM_MarkerDetectorWindow(benchmark::State& st) {
   st.counters["valid"] = det.detect(frame.colour, frame.xyz, w).pose.valid;
 }
 BENCHMARK(BM_MarkerDetectorWindow)->Unit(benchmark::kMillisecond);
+
+// The simulated lab as the graph sees it: camera k0's frame at tick 30 after depth.pipeline
+// (colour registered on the depth grid, xyz), the case of markers.detect in five_kinect.json.
+struct SimLabFrame {
+  cv::Mat colour, xyz;
+  SimLabFrame() {
+    cv::setNumThreads(1);
+    const auto cams = rgbdflow::capture::sim::default_lab_cameras();
+    rgbdflow::capture::sim::SimConfig cfg;
+    cfg.parallel = false;
+    rgbdflow::capture::sim::MultiKinectSimulator sim(cfg, cams);
+    std::vector<rgbdflow::capture::sim::SimFrame> out;
+    sim.render(30, out);
+    rgbdflow::depth::DepthPipeline pipe(cams[0]);
+    pipe.process(out[0].raw_disparity, out[0].bgr);
+    colour = pipe.colour().clone();
+    xyz = pipe.xyz().clone();
+  }
+};
+const SimLabFrame& sim_frame() {
+  static const SimLabFrame f;
+  return f;
+}
+
+void BM_SimLabThreshold(benchmark::State& st) {
+  cv::Mat hsv, mask;
+  for (auto _ : st) {
+    threshold_hsv(sim_frame().colour, yellow_range(), hsv, mask);
+    benchmark::DoNotOptimize(mask.data);
+  }
+}
+BENCHMARK(BM_SimLabThreshold)->Unit(benchmark::kMillisecond);
+
+// The same threshold as two whole-frame OpenCV calls (what threshold_hsv did before its
+// row pre-test; baseline.markers does this).
+void BM_SimLabThresholdPlainOpenCv(benchmark::State& st) {
+  cv::Mat hsv, mask;
+  const HsvRange r = yellow_range();
+  for (auto _ : st) {
+    cv::cvtColor(sim_frame().colour, hsv, cv::COLOR_BGR2HSV);
+    cv::inRange(hsv, cv::Scalar(r.h_min, r.s_min, r.v_min), cv::Scalar(r.h_max, r.s_max, r.v_max), mask);
+    benchmark::DoNotOptimize(mask.data);
+  }
+}
+BENCHMARK(BM_SimLabThresholdPlainOpenCv)->Unit(benchmark::kMillisecond);
+
+void BM_SimLabMarkerDetectorFullFrame(benchmark::State& st) {
+  MarkerDetector det;
+  const auto& f = sim_frame();
+  for (auto _ : st) benchmark::DoNotOptimize(det.detect(f.colour, f.xyz).pose.valid);
+  st.counters["valid"] = det.detect(f.colour, f.xyz).pose.valid;
+}
+BENCHMARK(BM_SimLabMarkerDetectorFullFrame)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -18,8 +18,13 @@ if(TARGET rgbdflow_core)
   add_executable(rgbdflow_write_rigs tools/write_rigs.cpp)
   target_link_libraries(rgbdflow_write_rigs PRIVATE rgbdflow_capture_io)
 
+  # capture.simulator on its own: it needs no image codecs, so a bundle for a bare GPU machine
+  # carries it without OpenCV's imgcodecs and their dependencies.
+  rgbdflow_add_plugin(rgbdflow-simulator
+    SOURCES src/simulator_stage.cpp
+    LIBS rgbdflow_sim TBB::tbb fmt::fmt spdlog::spdlog)
   rgbdflow_add_plugin(rgbdflow-capture
-    SOURCES src/simulator_stage.cpp src/playback_stage.cpp
+    SOURCES src/playback_stage.cpp
     LIBS rgbdflow_capture_io rgbdflow_sim TBB::tbb fmt::fmt spdlog::spdlog)
 
   # capture.freenect: a separate library, so the other capture stages load without libfreenect.

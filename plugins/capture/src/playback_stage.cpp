@@ -5,6 +5,9 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 
 namespace rgbdflow::capture {
 
@@ -62,16 +65,20 @@ void PlaybackStage::configure(const nlohmann::json& params, const StageContext& 
   preload_ = params["preload"].get<bool>();
   cameras_ = rig.cameras.size();
   if (preload_) {
+    // Ticks decode in parallel (PNG decoding dominates configure); the reader is only read.
     preloaded_.resize(count_ * cameras_);
-    for (std::size_t i = 0; i < count_; ++i) {
+    std::vector<unsigned char> corrupt(count_ * cameras_, 0);
+    tbb::parallel_for(std::size_t{0}, count_, [&](std::size_t i) {
       const double stamp = recording_ ? recording_->stamp(i) : tum_->frames()[i].stamp;
-      for (std::size_t c = 0; c < cameras_; ++c) load_frame(i, c, stamp, preloaded_[i * cameras_ + c]);
-    }
+      for (std::size_t c = 0; c < cameras_; ++c)
+        corrupt[i * cameras_ + c] = load_frame(i, c, stamp, preloaded_[i * cameras_ + c]) ? 0 : 1;
+    });
+    corrupt_ += static_cast<std::uint64_t>(std::count(corrupt.begin(), corrupt.end(), 1));
     spdlog::info("{}: preloaded {} ticks x {} cameras", node_, count_, cameras_);
   }
 }
 
-void PlaybackStage::load_frame(std::size_t i, std::size_t c, double stamp, RgbdFrame& f) {
+bool PlaybackStage::load_frame(std::size_t i, std::size_t c, double stamp, RgbdFrame& f) const {
   try {
     if (recording_) {
       recording_->load(i, camera_map_[c], f);
@@ -81,11 +88,12 @@ void PlaybackStage::load_frame(std::size_t i, std::size_t c, double stamp, RgbdF
   } catch (const CorruptFrame& e) {
     if (!skip_corrupt_) throw;
     spdlog::warn("{}: {}; delivered=false", node_, e.what());
-    ++corrupt_;
     f.delivered = false;
     f.depth.release();
     f.bgr.release();
+    return false;
   }
+  return true;
 }
 
 void PlaybackStage::load_tum(std::size_t i, RgbdFrame& f, const std::string& what) const {
@@ -123,7 +131,7 @@ void PlaybackStage::process(StageIO& io) {
     // Preloaded: a new message whose cv::Mat headers share the decoded pixels (messages are
     // immutable downstream, so sharing is safe; emit() sets the tick on the fresh message).
     auto f = preload_ ? std::make_shared<RgbdFrame>(preloaded_[i * cameras_ + c]) : std::make_shared<RgbdFrame>();
-    if (!preload_) load_frame(i, c, stamp, *f);
+    if (!preload_ && !load_frame(i, c, stamp, *f)) ++corrupt_;
     f->stamp = stamp;
     f->truth = truth;
     io.emit(0, c, std::move(f));

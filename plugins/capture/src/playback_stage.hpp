@@ -47,8 +47,10 @@ class PlaybackStage final : public Stage {
 
  private:
   void load_tum(std::size_t i, RgbdFrame& f, const std::string& what) const;
-  // Decodes camera c's frame of playback index i into f (corrupt frames per skip_corrupt).
-  void load_frame(std::size_t i, std::size_t c, double stamp, RgbdFrame& f);
+  // Decodes camera c's frame of playback index i into f. A corrupt frame throws CorruptFrame, or
+  // with skip_corrupt is logged, left delivered = false and reported by returning false.
+  // Thread-safe (preload decodes ticks in parallel).
+  bool load_frame(std::size_t i, std::size_t c, double stamp, RgbdFrame& f) const;
 
   std::string node_;
   std::unique_ptr<RecordingReader> recording_;

@@ -9,6 +9,16 @@
 #include <cstdint>
 #include <cstring>
 
+// Hot per-row loops are compiled twice, for AVX2 (8-wide float vectors) and the x86-64 baseline
+// (SSE2), and the dynamic loader picks one per machine (GCC function multiversioning). The
+// kernels below are inlined into each clone. AVX2 alone implies no FMA, and no -ffast-math is
+// used, so both clones round every operation the same way: results are bit-identical.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(RGBDFLOW_NO_MULTIVERSIONING)
+#define RGBDFLOW_PIXEL_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RGBDFLOW_PIXEL_CLONES
+#endif
+
 namespace rgbdflow::depth::detail {
 
 // One row of the LUT: out[i] = table[min(raw[i], last)].

@@ -56,7 +56,7 @@ DepthLut DepthLut::for_camera(const CameraSpec& camera, const DepthLutOptions& o
                                   : kinect(camera.disparity, camera.correction, options);
 }
 
-void DepthLut::apply(const cv::Mat& raw, cv::Mat& depth) const {
+RGBDFLOW_PIXEL_CLONES void DepthLut::apply(const cv::Mat& raw, cv::Mat& depth) const {
   if (raw.type() != CV_16UC1) throw std::invalid_argument("depth LUT: raw depth must be CV_16UC1");
   depth.create(raw.size(), CV_32FC1);
   for (int v = 0; v < raw.rows; ++v)

@@ -35,7 +35,7 @@ void DepthPipeline::process(const cv::Mat& raw, const cv::Mat& colour) {
   process_into(raw, colour, depth_, xyz_, colour_);
 }
 
-void DepthPipeline::process_into(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth_out,
+RGBDFLOW_PIXEL_CLONES void DepthPipeline::process_into(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth_out,
                                  cv::Mat& xyz_out, cv::Mat& colour_out) {
   if (raw.type() != CV_16UC1 || raw.cols != grid_.width || raw.rows != grid_.height)
     throw std::invalid_argument("depth pipeline: raw depth must be CV_16UC1 of " +

@@ -14,7 +14,7 @@ RayTable::RayTable(const Intrinsics& k) : ax(k.width), by(k.height) {
   for (int v = 0; v < k.height; ++v) by[v] = static_cast<float>((v - k.cy) / k.fy);
 }
 
-void back_project(const cv::Mat& depth, const Intrinsics& k, cv::Mat& xyz) {
+RGBDFLOW_PIXEL_CLONES void back_project(const cv::Mat& depth, const Intrinsics& k, cv::Mat& xyz) {
   if (depth.type() != CV_32FC1 || depth.cols != k.width || depth.rows != k.height)
     throw std::invalid_argument("back_project: depth must be CV_32FC1 of the intrinsics' size");
   // Built per call: the one-off stage wraps DepthPipeline, which keeps its table.
@@ -45,7 +45,7 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
   }
 }
 
-void ColourRegistration::row_indices(int row, const float* depth_row, int* index_out) const {
+RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float* depth_row, int* index_out) const {
   if (identity_)
     detail::identity_row(depth_row, row, w_, index_out, w_);
   else

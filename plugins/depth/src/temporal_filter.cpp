@@ -38,7 +38,7 @@ void TemporalDepthFilter::reset() {
   p_.setTo(0);
 }
 
-void TemporalDepthFilter::update(const cv::Mat& in, cv::Mat& out) {
+RGBDFLOW_PIXEL_CLONES void TemporalDepthFilter::update(const cv::Mat& in, cv::Mat& out) {
   if (in.type() != CV_32FC1 || in.size() != z_.size())
     throw std::invalid_argument("temporal filter: input must be CV_32FC1 of " +
                                 std::to_string(z_.cols) + "x" + std::to_string(z_.rows));

@@ -16,7 +16,7 @@ if(TARGET rgbdflow_capture_io)
       LIBS rgbdflow_capture_io rgbdflow_core TBB::tbb fmt::fmt spdlog::spdlog)
     target_compile_definitions(capture_stages_test PRIVATE RGBDFLOW_PLUGIN_BUILD_DIR="${RGBDFLOW_PLUGIN_BUILD_DIR}"
       $<$<BOOL:${RGBDFLOW_HAVE_FREENECT}>:RGBDFLOW_HAVE_FREENECT>)
-    add_dependencies(capture_stages_test rgbdflow-capture rgbdflow-io)
+    add_dependencies(capture_stages_test rgbdflow-simulator rgbdflow-capture rgbdflow-io)
   endif()
 endif()
 

@@ -29,9 +29,11 @@ std::shared_ptr<GroundTruth> truth(const Eigen::Vector3d& p, std::uint64_t mask)
   return t;
 }
 
-MessagePtr est(bool valid, const Eigen::Vector3d& camera_frame_x, std::shared_ptr<const GroundTruth> t) {
+MessagePtr est(bool valid, const Eigen::Vector3d& camera_frame_x, std::shared_ptr<const GroundTruth> t,
+               bool measured = true) {
   auto e = std::make_shared<TrackEstimate>();
   e->valid = valid;
+  e->measured = valid && measured;
   e->x.head<3>() = camera_frame_x;
   e->truth = std::move(t);
   return e;
@@ -47,7 +49,7 @@ MessagePtr fused(bool valid, const Eigen::Vector3d& p, std::shared_ptr<const Gro
 
 TEST(EvalAccuracyStage, RmsAndTrackedFractionByHand) {
   TempDir dir;
-  StageRunner r(kLib, "eval.accuracy", {{"label", "rf"}}, rig2(), -1, dir.path());
+  StageRunner r(kLib, "eval.accuracy", {{"label", "rf"}, {"camera_ticks", "estimated"}}, rig2(), -1, dir.path());
   const Eigen::Vector3d z = Eigen::Vector3d::Zero();
   // tick 0: truth (1,1,0), k0 sees. k0 error (0.1,0,0); k1 none; fused error (0,0.2,0).
   auto t0 = truth({1, 1, 0}, 0b01);
@@ -101,6 +103,29 @@ TEST(EvalAccuracyStage, RmsAndTrackedFractionByHand) {
   EXPECT_NE(md.str().find("| rf RMS (m) | k0 | k1 | fused |\n|---|---|---|---|\n"), std::string::npos) << md.str();
   EXPECT_NE(md.str().find("| X | 0.0577 | 0.2000 | 0.0000 |"), std::string::npos) << md.str();
   EXPECT_NE(md.str().find("| Overall (X,Y,Z) | 0.193649 | 0.200000 | 0.158114 |"), std::string::npos) << md.str();
+}
+
+TEST(EvalAccuracyStage, MeasuredTicksOnlyByDefaultForCameras) {
+  // The same k0 track as above, but its tick-2 estimate is a prediction (no measurement): by
+  // default per-camera errors count measured ticks only, so raw and filtered rows compare alike.
+  TempDir dir;
+  StageRunner r(kLib, "eval.accuracy", {{"label", "m"}}, rig2(), -1, dir.path());
+  const Eigen::Vector3d z = Eigen::Vector3d::Zero();
+  auto t0 = truth({1, 1, 0}, 0b01);
+  r.tick(0, {{fused(true, {1, 1.2, 0}, t0)}, {est(true, {1.1, 1, 0}, t0), est(false, z, t0)}});
+  auto t1 = truth({2, 1, 0}, 0b11);
+  r.tick(1, {{fused(true, {2, 1, 0.1}, t1)}, {est(true, {2, 0.9, 0.05}, t1), est(true, {1, 1.8, 0}, t1)}});
+  auto t2 = truth({3, 1, 0}, 0);
+  r.tick(2, {{fused(false, z, t2)}, {est(true, {3, 1, 0.3}, t2, /*measured=*/false), est(false, z, t2)}});
+  r.finish();
+  std::ifstream in(dir.path() / "accuracy_m.json");
+  const auto j = nlohmann::json::parse(in);
+  const auto& k0 = j.at("results").at("k0");
+  EXPECT_EQ(k0.at("ticks_estimated"), 2);
+  EXPECT_NEAR(k0.at("rms_x").get<double>(), std::sqrt(0.01 / 2), 1e-12);
+  EXPECT_NEAR(k0.at("rms_z").get<double>(), std::sqrt(0.0025 / 2), 1e-12);
+  // Tracked fractions still count the predicted tick (k0 valid on both visible ticks).
+  EXPECT_NEAR(k0.at("tracked_fraction").get<double>(), 1.0, 1e-12);
 }
 
 TEST(EvalAccuracyStage, NoTruthGivesNulls) {

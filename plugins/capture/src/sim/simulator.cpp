@@ -409,6 +409,12 @@ inline int row_offset(std::uint64_t seed, std::uint64_t tick, int row, Stream st
 
 }  // namespace
 
+// Compiled for AVX2 and the x86-64 baseline (GCC function multiversioning; the loader picks one):
+// the per-pixel depth-model and colour-noise loops run 8-wide on AVX2. No FMA and no reassociation
+// in either clone, so frames are bit-identical on every machine.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(RGBDFLOW_NO_MULTIVERSIONING)
+__attribute__((target_clones("avx2", "default")))
+#endif
 void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const GroundTruth& gt, SimFrame& f) {
   CameraState& s = *states_[c];
   f.tick = tick;

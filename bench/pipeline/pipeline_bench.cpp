@@ -1,0 +1,248 @@
+// The whole five-camera graph (graphs/five_kinect.json: every stage of the paper, the per-pixel
+// filter on every pixel) end to end, in one run of this program:
+//   (a) fast/preload:    capture.playback with preload on a recording of N ticks (no capture,
+//                        disk or PNG decoding measured);
+//   (b) fast/simulator:  the simulator as source (what `rgbdflow run graphs/five_kinect.json` does);
+//   (c) baseline/preload: graphs/five_kinect_baseline.json on the same preloaded recording;
+//   (d) memory:          a long simulator run (10,000 ticks), RSS sampled at 1,000 and at the end.
+// Graphs run through load_graph + Executor with --set overrides swapping the source; plugins come
+// from the build's plugin folder. Each of (a)-(c) runs --repeat times, interleaved, and the table
+// gives medians. Peak memory is VmHWM of this process, reset (/proc/self/clear_refs) before each
+// run, so it includes the preloaded recording (about 7.7 MB per tick).
+//
+//   build-perf/bench/pipeline/rgbdflow_bench_pipeline [--ticks 200] [--repeat 3] [--long 10000]
+//                                                     [--recording DIR] [--threads T]
+// Each graph runs at in_flight 4 (five_kinect.json's) and 2: with a source that never waits
+// (preload) a tick's latency is about in_flight / throughput, so in_flight sets p99 latency.
+#include <rgbdflow/executor.hpp>
+#include <rgbdflow/graph.hpp>
+#include <rgbdflow/registry.hpp>
+
+#include <fmt/format.h>
+#include <oneapi/tbb/global_control.h>
+#include <opencv2/core.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace rgbdflow;
+
+namespace {
+
+// Value of a "Key:   123 kB" line of /proc/self/status, MiB.
+double status_mib(const char* key) {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  const std::string k = std::string(key) + ":";
+  while (std::getline(f, line))
+    if (line.rfind(k, 0) == 0) return std::strtod(line.c_str() + k.size(), nullptr) / 1024.0;
+  return 0.0;
+}
+double rss_mib() {
+  long pages = 0, resident = 0;
+  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+void reset_peak() {
+  std::ofstream f("/proc/self/clear_refs");
+  f << "5";
+}
+
+struct Sample {
+  double ticks_per_s = 0, p50 = 0, p99 = 0, peak_mib = 0;
+  std::uint64_t ticks = 0;
+  std::map<std::string, double> stage_ms;  // mean ms per call, by stage name (mean over nodes)
+};
+
+const fs::path kGraphs = fs::path(RGBDFLOW_SOURCE_DIR) / "graphs";
+
+Sample run_graph(const Registry& reg, const fs::path& graph, const std::vector<std::string>& sets,
+                 std::uint64_t ticks, const fs::path& out, std::size_t in_flight,
+                 std::function<void(std::uint64_t)> progress = {}) {
+  GraphDocument doc = load_graph_document(graph);
+  // Swapping the source's stage: the simulator's own parameters go (what "params": {"seed": null}
+  // does in a variant file), then the overrides apply as --set would.
+  const bool swap_source = std::find(sets.begin(), sets.end(), "sim.stage=capture.playback") != sets.end();
+  for (NodeSpec& n : doc.nodes)
+    if (swap_source && n.id == "sim") {
+      n.params = nlohmann::json::object();
+      n.param_origins.clear();
+    }
+  add_overrides(doc, sets);
+  const Graph g = build_graph(std::move(doc), reg);
+  RunOptions o;
+  o.max_ticks = ticks;
+  o.output_dir = out;
+  o.in_flight = in_flight;  // 0: the graph's
+  if (progress) o.progress = [&](std::uint64_t done, std::optional<std::uint64_t>, double) { progress(done); };
+  Executor ex(g, reg, o);  // configures: the preload happens here, outside the timing
+  reset_peak();
+  const RunResult r = ex.run();
+  if (r.failed) throw std::runtime_error(r.error);
+  Sample s;
+  s.ticks = r.ticks;
+  s.ticks_per_s = r.seconds > 0 ? static_cast<double>(r.ticks) / r.seconds : 0;
+  s.p50 = r.tick_p50_ms;
+  s.p99 = r.tick_p99_ms;
+  s.peak_mib = status_mib("VmHWM");
+  std::map<std::string, int> n;
+  for (const auto& node : r.nodes) {
+    s.stage_ms[node.stage] += node.mean_ms;
+    ++n[node.stage];
+  }
+  for (auto& [k, v] : s.stage_ms) v /= n[k];
+  return s;
+}
+
+std::string loadavg() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::uint64_t ticks = 200, long_ticks = 10000;
+  int repeat = 3, threads = 0;
+  fs::path recording;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--ticks") ticks = std::stoull(v);
+    else if (a == "--repeat") repeat = std::stoi(v);
+    else if (a == "--long") long_ticks = std::stoull(v);
+    else if (a == "--recording") recording = v;
+    else if (a == "--threads") threads = std::stoi(v);
+    else {
+      std::fprintf(stderr, "usage: %s [--ticks N] [--repeat R] [--long N (0: skip)] [--recording DIR] [--threads T]\n", argv[0]);
+      return 2;
+    }
+  }
+  spdlog::set_level(spdlog::level::err);  // the filters' per-run warnings are not benchmark output
+  cv::setNumThreads(1);  // parallelism is the graph's (cameras in parallel), as in the CLI
+  std::optional<tbb::global_control> gc;
+  if (threads > 0) gc.emplace(tbb::global_control::max_allowed_parallelism, threads);
+
+  std::printf("load average at start: %s (other processes share these cores)\n", loadavg().c_str());
+  Registry reg;
+  reg.load_directory(RGBDFLOW_PLUGIN_BUILD_DIR);
+  const fs::path work = fs::temp_directory_path() / fmt::format("rgbdflow_bench_pipeline_{}", getpid());
+  fs::create_directories(work);
+
+  // The recording: N ticks of the five-Kinect simulator (graphs/sim_record.json).
+  if (recording.empty()) {
+    std::printf("recording %llu ticks (graphs/sim_record.json) ...\n", static_cast<unsigned long long>(ticks));
+    std::fflush(stdout);
+    run_graph(reg, kGraphs / "sim_record.json", {}, ticks, work / "record", 0);
+    recording = work / "record" / "recording";
+  }
+  const std::vector<std::string> playback = {
+      "sim.stage=capture.playback",
+      "sim.path=" + fs::absolute(recording).string(), "sim.preload=true"};
+
+  struct Config {
+    std::string name;
+    fs::path graph;
+    std::vector<std::string> sets;
+    std::size_t in_flight = 0;  // 0: the graph's (five_kinect.json: 4)
+  };
+  const std::vector<Config> configs = {
+      {"fast, preloaded, in_flight 4", kGraphs / "five_kinect.json", playback},
+      {"fast, preloaded, in_flight 2", kGraphs / "five_kinect.json", playback, 2},
+      {"fast, simulator, in_flight 4", kGraphs / "five_kinect.json", {}},
+      {"fast, simulator, in_flight 2", kGraphs / "five_kinect.json", {}, 2},
+      {"baseline, preloaded, in_fl. 4", kGraphs / "five_kinect_baseline.json", playback},
+  };
+  const std::size_t base = configs.size() - 1;
+  std::vector<std::vector<Sample>> samples(configs.size());
+  for (int r = 0; r < repeat; ++r)
+    for (std::size_t c = 0; c < configs.size(); ++c) {
+      samples[c].push_back(run_graph(reg, configs[c].graph, configs[c].sets, ticks, work / fmt::format("run{}", c), configs[c].in_flight));
+      std::printf("  %-31s rep %d: %7.1f ticks/s, p99 %6.2f ms (load %s)\n", configs[c].name.c_str(), r + 1,
+                  samples[c].back().ticks_per_s, samples[c].back().p99, loadavg().c_str());
+      std::fflush(stdout);
+    }
+
+  const int cameras = 5;
+  std::printf("\n%llu ticks per run, %d runs each, medians; %d cameras at 640x480\n",
+              static_cast<unsigned long long>(ticks), repeat, cameras);
+  std::printf("%-31s %12s %9s %9s %9s %10s %9s\n", "graph", "cam-frames/s", "ticks/s", "p50 ms", "p99 ms", "peak MiB", "x base");
+  std::vector<double> tps(configs.size());
+  for (std::size_t c = 0; c < configs.size(); ++c) {
+    std::vector<double> t, p50, p99, peak;
+    for (const auto& s : samples[c]) {
+      t.push_back(s.ticks_per_s);
+      p50.push_back(s.p50);
+      p99.push_back(s.p99);
+      peak.push_back(s.peak_mib);
+    }
+    tps[c] = median(t);
+  }
+  for (std::size_t c = 0; c < configs.size(); ++c) {
+    std::vector<double> p50, p99, peak;
+    for (const auto& s : samples[c]) {
+      p50.push_back(s.p50);
+      p99.push_back(s.p99);
+      peak.push_back(s.peak_mib);
+    }
+    std::printf("%-31s %12.0f %9.1f %9.2f %9.2f %10.0f %9.2f\n", configs[c].name.c_str(), tps[c] * cameras, tps[c],
+                median(p50), median(p99), median(peak), tps[c] / tps[base]);
+  }
+  std::printf("\nmean ms per call by stage (median over runs):\n%-22s", "stage");
+  for (const auto& c : configs) std::printf(" %14.14s", (c.name.substr(0, c.name.find(',')) + c.name.substr(c.name.rfind(' '))).c_str());
+  std::printf("\n");
+  std::map<std::string, bool> names;
+  for (const auto& sv : samples)
+    for (const auto& [k, v] : sv.front().stage_ms) names[k] = true;
+  for (const auto& [name, _] : names) {
+    std::printf("%-22s", name.c_str());
+    for (std::size_t c = 0; c < configs.size(); ++c) {
+      std::vector<double> v;
+      for (const auto& s : samples[c])
+        if (s.stage_ms.count(name)) v.push_back(s.stage_ms.at(name));
+      if (v.empty()) std::printf(" %14s", "-");
+      else std::printf(" %14.3f", median(v));
+    }
+    std::printf("\n");
+  }
+
+  if (long_ticks > 0) {
+    // RSS sampled from the progress callback (every 250 ms, while the graph runs).
+    double at_first = 0, at_last = 0;
+    std::uint64_t first_tick = 0, last_tick = 0;
+    const Sample s = run_graph(reg, kGraphs / "five_kinect.json", {}, long_ticks, work / "long", 0, [&](std::uint64_t done) {
+      if (first_tick == 0 && done >= 1000) {
+        at_first = rss_mib();
+        first_tick = done;
+      }
+      at_last = rss_mib();
+      last_tick = done;
+    });
+    std::printf("\nmemory over %llu ticks (simulator source): RSS %.1f MiB at tick %llu, %.1f MiB at tick %llu; "
+                "peak %.1f MiB; %.1f ticks/s\n",
+                static_cast<unsigned long long>(s.ticks), at_first, static_cast<unsigned long long>(first_tick), at_last,
+                static_cast<unsigned long long>(last_tick), s.peak_mib, s.ticks_per_s);
+  }
+  std::printf("load average at the end: %s\n", loadavg().c_str());
+  std::error_code ec;
+  fs::remove_all(work, ec);
+  return 0;
+}

@@ -1,0 +1,123 @@
+// CUDA kernels of the GPU per-pixel stages. Compiled with --fmad=false and IEEE division and
+// square root (cuda/CMakeLists.txt) so every float expression rounds as the CPU's C++ does
+// (-std=c++20: no contraction), giving bit-identical depth, xyz and registration indices.
+#include "kernels.hpp"
+
+namespace rgbdflow::cuda::detail {
+namespace {
+
+constexpr int kBlock = 256;
+
+__global__ void depth_kernel(DepthKernelArgs a) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= a.w * a.h) return;
+  const int u = i % a.w, v = i / a.w;
+  // LUT (depth_lut.hpp): table[min(raw, last)].
+  const std::uint32_t raw = a.raw[i];
+  float z = a.lut[raw < a.lut_last ? raw : a.lut_last];
+  // Temporal Kalman (temporal_filter.hpp, eqs. 2-6): the same float expressions as kalman_row.
+  if (a.z_state != nullptr) {
+    const float m = z;
+    const float zs = a.z_state[i];
+    const float m2 = m * m;
+    const float r = a.r_coeff * (m2 * m2);
+    const float pp = a.p_state[i] + (a.q_abs + a.q_rel * r);
+    const float nu = m - zs;
+    const float s = pp + r;
+    const bool keep = (m > 0.0f) & (zs > 0.0f) & (nu * nu <= a.gate2 * s);
+    const float k = pp / (s + 1e-30f);
+    const float z_new = keep ? zs + k * nu : m;
+    const float p_new = keep ? (1.0f - k) * pp : r;
+    a.z_state[i] = z_new;
+    a.p_state[i] = p_new;
+    z = z_new;
+  }
+  if (a.depth_out != nullptr) a.depth_out[i] = z;
+  const float axu = a.ax[u], byv = a.by[v];
+  if (a.xyz_out != nullptr) {  // back_project_row
+    a.xyz_out[3 * i + 0] = axu * z;
+    a.xyz_out[3 * i + 1] = byv * z;
+    a.xyz_out[3 * i + 2] = z;
+  }
+  if (a.colour_out == nullptr) return;
+  int index;
+  if (a.identity) {  // identity_row
+    index = z > 0.0f ? i : -1;
+  } else {  // registration_row
+    const float b0 = byv * a.R[1] + a.R[2];
+    const float b1 = byv * a.R[4] + a.R[5];
+    const float b2 = byv * a.R[7] + a.R[8];
+    const float px = z * (axu * a.R[0] + b0) + a.T[0];
+    const float py = z * (axu * a.R[3] + b1) + a.T[1];
+    const float pz = z * (axu * a.R[6] + b2) + a.T[2];
+    const bool front = (z > 0.0f) & (pz > 1e-6f);
+    const float inv = 1.0f / (front ? pz : 1.0f);
+    const float uu = a.fx * px * inv + a.cx + 0.5f;
+    const float vv = a.fy * py * inv + a.cy + 0.5f;
+    const bool inside = front & (uu >= 0.0f) & (uu < static_cast<float>(a.rgb_w)) & (vv >= 0.0f) &
+                        (vv < static_cast<float>(a.rgb_h));
+    const int ui = static_cast<int>(inside ? uu : 0.0f);
+    const int vi = static_cast<int>(inside ? vv : 0.0f);
+    index = inside ? vi * a.rgb_w + ui : -1;
+  }
+  std::uint8_t b = 0, g = 0, rr = 0;  // gather_row: black without a colour pixel
+  if (index >= 0) {
+    b = a.colour[3 * index + 0];
+    g = a.colour[3 * index + 1];
+    rr = a.colour[3 * index + 2];
+  }
+  a.colour_out[3 * i + 0] = b;
+  a.colour_out[3 * i + 1] = g;
+  a.colour_out[3 * i + 2] = rr;
+}
+
+__global__ void hsv_threshold_kernel(const std::uint8_t* bgr, int n, HsvBounds bounds,
+                                     const HsvTables* tables, std::uint8_t* mask) {
+  __shared__ int sdiv[256], hdiv[256];
+  for (int k = threadIdx.x; k < 256; k += blockDim.x) {
+    sdiv[k] = tables->sdiv[k];
+    hdiv[k] = tables->hdiv180[k];
+  }
+  __syncthreads();
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  const Hsv8 p = bgr_to_hsv(bgr[3 * i + 0], bgr[3 * i + 1], bgr[3 * i + 2], sdiv, hdiv);
+  mask[i] = hsv_inside(p, bounds) ? 255 : 0;
+}
+
+__global__ void morph_pass_kernel(const std::uint8_t* in, std::uint8_t* out, int w, int h, int lo,
+                                  int hi, bool is_min, bool horizontal) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= w * h) return;
+  const int u = i % w, v = i / w;
+  const int pos = horizontal ? u : v, len = horizontal ? w : h, stride = horizontal ? 1 : w;
+  const int first = pos + lo < 0 ? 0 : pos + lo;
+  const int last = pos + hi >= len ? len - 1 : pos + hi;
+  const std::uint8_t* p = in + (i - pos * stride);  // start of the row or column
+  unsigned acc = is_min ? 255u : 0u;
+  for (int k = first; k <= last; ++k) {
+    const unsigned x = p[k * stride];
+    acc = is_min ? (x < acc ? x : acc) : (x > acc ? x : acc);
+  }
+  out[i] = static_cast<std::uint8_t>(acc);
+}
+
+int blocks(int n) { return (n + kBlock - 1) / kBlock; }
+
+}  // namespace
+
+void launch_depth(const DepthKernelArgs& a, cudaStream_t stream) {
+  depth_kernel<<<blocks(a.w * a.h), kBlock, 0, stream>>>(a);
+}
+
+void launch_hsv_threshold(const std::uint8_t* bgr, int w, int h, const HsvBounds& bounds,
+                          const HsvTables* tables, std::uint8_t* mask, cudaStream_t stream) {
+  hsv_threshold_kernel<<<blocks(w * h), kBlock, 0, stream>>>(bgr, w * h, bounds, tables, mask);
+}
+
+void launch_morph_pass(const std::uint8_t* in, std::uint8_t* out, int w, int h, int lo, int hi,
+                       bool is_min, bool horizontal, cudaStream_t stream) {
+  morph_pass_kernel<<<blocks(w * h), kBlock, 0, stream>>>(in, out, w, h, lo, hi, is_min, horizontal);
+}
+
+}  // namespace rgbdflow::cuda::detail

@@ -1,0 +1,175 @@
+// The GPU stages against their CPU twins, made from the built plugins: identical ports and
+// parameter schemas (runs everywhere), the no-device error (runs where there is no GPU), and
+// on a GPU the chains depth.pipeline -> markers.detect and depth.pipeline_cuda ->
+// markers.detect_cuda on simulated frames, search window included.
+#include <rgbdflow/capture/sim/lab_layout.hpp>
+#include <rgbdflow/capture/sim/simulator.hpp>
+#include <rgbdflow/cuda/device.hpp>
+#include <rgbdflow/messages.hpp>
+#include <rgbdflow/registry.hpp>
+#include <rgbdflow/stage.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace rgbdflow::cuda {
+namespace {
+
+Registry& registry() {
+  static Registry* r = [] {
+    auto* reg = new Registry;
+    // RGBDFLOW_TEST_PLUGIN_DIR in the environment overrides the build tree's folder (the GPU
+    // bundle of scripts/gpu-bundle.sh runs elsewhere).
+    const char* env = std::getenv("RGBDFLOW_TEST_PLUGIN_DIR");
+    const std::filesystem::path dir = env != nullptr && *env != 0 ? env : RGBDFLOW_TEST_PLUGIN_DIR;
+    for (const char* lib : {"librgbdflow-depth.so", "librgbdflow-markers.so", "librgbdflow-cuda.so"})
+      if (!reg->load_library(dir / lib)) ADD_FAILURE() << "cannot load " << (dir / lib);
+    return reg;
+  }();
+  return *r;
+}
+
+std::shared_ptr<const Rig> lab_rig() {
+  auto rig = std::make_shared<Rig>();
+  rig->name = "lab5";
+  rig->cameras = capture::sim::default_lab_cameras();
+  return rig;
+}
+
+// One stage run by hand on single (not per-camera) ports.
+class Runner {
+ public:
+  Runner(const std::string& stage, std::shared_ptr<const Rig> rig, int camera, const nlohmann::json& params = {}) {
+    const auto* e = registry().find(stage);
+    if (e == nullptr) throw std::runtime_error("no stage " + stage);
+    info_ = e->info;
+    stage_ = registry().create(stage);
+    nlohmann::json p = info_.default_params();
+    if (params.is_object()) p.merge_patch(params);
+    StageContext ctx;
+    ctx.node_id = stage + "_test";
+    ctx.rig = std::move(rig);
+    ctx.camera = camera;
+    ctx.output_dir = std::filesystem::temp_directory_path();
+    stage_->configure(p, ctx);
+    for (std::size_t i = 0; i < info_.inputs.size(); ++i) {
+      layout_.input_offset.push_back(i);
+      layout_.input_per_camera.push_back(false);
+    }
+    for (std::size_t i = 0; i < info_.outputs.size(); ++i) {
+      layout_.output_offset.push_back(i);
+      layout_.output_per_camera.push_back(false);
+    }
+    layout_.input_slots = info_.inputs.size();
+    layout_.output_slots = info_.outputs.size();
+    layout_.node_camera = camera;
+  }
+  ~Runner() { stage_->finish(); }
+  template <typename T>
+  std::shared_ptr<const T> run(std::uint64_t tick, MessagePtr input) {
+    std::vector<MessagePtr> in{std::move(input)}, out(info_.outputs.size());
+    StageIO io(&layout_, tick, 1, &in, &out);
+    stage_->process(io);
+    return std::static_pointer_cast<const T>(out.at(0));
+  }
+
+ private:
+  StageInfo info_{"", ""};
+  std::shared_ptr<Stage> stage_;
+  StageIO::Layout layout_;
+};
+
+void expect_same_ports(const std::vector<PortSpec>& a, const std::vector<PortSpec>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].name, b[i].name);
+    EXPECT_EQ(a[i].type, b[i].type);
+    EXPECT_EQ(a[i].multiplicity, b[i].multiplicity);
+    EXPECT_EQ(a[i].optional, b[i].optional);
+  }
+}
+
+TEST(TwinSchema, GpuStagesHaveTheCpuStagesPortsAndParameters) {
+  for (const auto& [cpu, gpu] : {std::pair<std::string, std::string>{"depth.pipeline", "depth.pipeline_cuda"},
+                                 {"markers.detect", "markers.detect_cuda"}}) {
+    SCOPED_TRACE(gpu);
+    const auto* a = registry().find(cpu);
+    const auto* b = registry().find(gpu);
+    ASSERT_NE(a, nullptr);
+    ASSERT_NE(b, nullptr);
+    EXPECT_EQ(a->info.params_schema, b->info.params_schema);
+    EXPECT_EQ(a->info.default_params(), b->info.default_params());
+    EXPECT_EQ(a->info.is_stateful, b->info.is_stateful);
+    expect_same_ports(a->info.inputs, b->info.inputs);
+    expect_same_ports(a->info.outputs, b->info.outputs);
+  }
+}
+
+TEST(NoDevice, ConfigureNamesTheCpuTwin) {
+  std::string error;
+  if (device_count(&error) > 0) GTEST_SKIP() << "a CUDA device is present";
+  for (const auto& [gpu, cpu] : {std::pair<std::string, std::string>{"depth.pipeline_cuda", "depth.pipeline"},
+                                 {"markers.detect_cuda", "markers.detect"}}) {
+    try {
+      Runner r(gpu, lab_rig(), 0);
+      ADD_FAILURE() << gpu << " configured without a device";
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()), gpu + ": no CUDA device (cudaGetDeviceCount: " + error + "); use " + cpu);
+    }
+  }
+}
+
+TEST(GpuStages, ChainsEqualTheCpuChainsOnSimulatedFrames) {
+  std::string error;
+  if (device_count(&error) == 0) GTEST_SKIP() << "no CUDA device (" << error << ")";
+  const auto rig = lab_rig();
+  capture::sim::SimConfig config;
+  config.parallel = false;
+  capture::sim::MultiKinectSimulator sim(config, rig->cameras);
+  const int n = static_cast<int>(rig->cameras.size());
+  std::vector<std::unique_ptr<Runner>> cpu_depth, gpu_depth, cpu_markers, gpu_markers;
+  for (int c = 0; c < n; ++c) {
+    cpu_depth.push_back(std::make_unique<Runner>("depth.pipeline", rig, c));
+    gpu_depth.push_back(std::make_unique<Runner>("depth.pipeline_cuda", rig, c));
+    cpu_markers.push_back(std::make_unique<Runner>("markers.detect", rig, c));
+    gpu_markers.push_back(std::make_unique<Runner>("markers.detect_cuda", rig, c));
+  }
+  std::vector<capture::sim::SimFrame> frames;
+  int poses = 0;
+  for (std::uint64_t tick = 0; tick < 30; ++tick) {
+    sim.render(tick, frames);
+    for (int c = 0; c < n; ++c) {
+      auto f = std::make_shared<RgbdFrame>();
+      f->delivered = frames[c].delivered;
+      f->depth = frames[c].raw_disparity.clone();
+      f->bgr = frames[c].bgr.clone();
+      const auto da = cpu_depth[c]->run<DepthFrame>(tick, f);
+      const auto db = gpu_depth[c]->run<DepthFrame>(tick, f);
+      SCOPED_TRACE("camera " + std::to_string(c) + " tick " + std::to_string(tick));
+      ASSERT_EQ(da->valid, db->valid);
+      if (da->valid) {
+        EXPECT_EQ(cv::norm(da->depth, db->depth, cv::NORM_INF), 0.0);
+        EXPECT_LE(cv::norm(da->xyz, db->xyz, cv::NORM_INF), 1e-6);
+        EXPECT_EQ(cv::norm(da->bgr, db->bgr, cv::NORM_INF), 0.0);
+      }
+      const auto pa = cpu_markers[c]->run<PoseMeasurement>(tick, da);
+      const auto pb = gpu_markers[c]->run<PoseMeasurement>(tick, db);
+      ASSERT_EQ(pa->valid, pb->valid);
+      if (!pa->valid) continue;
+      ++poses;
+      EXPECT_LE((pa->position - pb->position).norm(), 1e-9);
+      ASSERT_EQ(pa->markers.size(), pb->markers.size());
+      for (std::size_t i = 0; i < pa->markers.size(); ++i)
+        EXPECT_LE((pa->markers[i].centroid - pb->markers[i].centroid).norm(), 0.01);
+    }
+  }
+  EXPECT_GT(poses, 10);
+}
+
+}  // namespace
+}  // namespace rgbdflow::cuda
