@@ -166,6 +166,36 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
       for (const auto& p : e.problems()) problems.push_back(p);
     }
   }
+  // Tables: every row names "run/label" of a run above.
+  const json tables = spec.value("tables", json::array());
+  if (!tables.is_array()) problems.push_back({label, "/tables", "expected an array of tables"});
+  for (std::size_t t = 0; tables.is_array() && t < tables.size(); ++t) {
+    const json& tb = tables[t];
+    const std::string ptr = fmt::format("/tables/{}", t);
+    if (!tb.is_object() || !tb.contains("rows") || !tb["rows"].is_array()) {
+      problems.push_back({label, ptr, "expected {\"title\": ..., \"kind\": \"per_camera\"|\"fused\", \"rows\": [[name, \"run/label\"], ...]}"});
+      continue;
+    }
+    const std::string kind = tb.value("kind", "per_camera");
+    if (kind != "per_camera" && kind != "fused")
+      problems.push_back({label, ptr + "/kind", fmt::format("= \"{}\". Expected \"per_camera\" or \"fused\"", kind)});
+    const std::string ax = tb.value("axis", "overall");
+    if (ax != "x" && ax != "y" && ax != "z" && ax != "overall")
+      problems.push_back({label, ptr + "/axis", fmt::format("= \"{}\". Expected one of \"x\", \"y\", \"z\", \"overall\"", ax)});
+    for (std::size_t r = 0; r < tb["rows"].size(); ++r) {
+      const json& row = tb["rows"][r];
+      const std::string rptr = fmt::format("{}/rows/{}", ptr, r);
+      if (!row.is_array() || row.size() != 2 || !row[0].is_string() || !row[1].is_string()) {
+        problems.push_back({label, rptr, "expected [\"row name\", \"run/label\"]"});
+        continue;
+      }
+      const std::string src = row[1];
+      const std::string run_name = src.substr(0, src.find('/'));
+      if (src.find('/') == std::string::npos ||
+          std::none_of(runs.begin(), runs.end(), [&](const Run& x) { return x.name == run_name; }))
+        problems.push_back({label, rptr + "/1", fmt::format("'{}' names no run of this spec (expected \"run/label\")", src)});
+    }
+  }
   if (!problems.empty()) throw InputError(std::move(problems));
 
   std::map<std::string, json> accuracy;  // "run/label" -> accuracy_<label>.json
@@ -191,7 +221,7 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
   std::string md;
   json tables_json = json::array();
   const std::vector<std::string> axis_keys = {"rms_x", "rms_y", "rms_z", "rms_overall"};
-  for (const auto& t : spec.value("tables", json::array())) {
+  for (const auto& t : tables) {
     const std::string title = t.value("title", "");
     const std::string kind = t.value("kind", "per_camera");
     json tj = {{"title", title}, {"rows", json::array()}};
