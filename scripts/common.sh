@@ -6,6 +6,8 @@ set -euo pipefail
 RGBDFLOW_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD_DIR="${RGBDFLOW_BUILD_DIR:-$RGBDFLOW_ROOT/build}"
 JOBS="${RGBDFLOW_JOBS:-2}"
+# ccache hits across clones in different folders (paths under the repo are hashed relative).
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$RGBDFLOW_ROOT}"
 
 # Debian packages the build, the tests and the plots need.
 PACKAGES=(
