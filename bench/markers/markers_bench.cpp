@@ -1,8 +1,10 @@
 // Marker steps at 640 x 480, one thread: a textured background, the robot's three yellow
 // markers and a few distractors.
+#ifdef RGBDFLOW_BENCH_SIM_LAB
 #include <rgbdflow/capture/sim/lab_layout.hpp>
 #include <rgbdflow/capture/sim/simulator.hpp>
 #include <rgbdflow/depth/depth_pipeline.hpp>
+#endif
 #include <rgbdflow/markers/marker_detector.hpp>
 
 #include <benchmark/benchmark.h>
@@ -70,6 +72,7 @@ void BM_MarkerDetectorWindow(benchmark::State& st) {
 }
 BENCHMARK(BM_MarkerDetectorWindow)->Unit(benchmark::kMillisecond);
 
+#ifdef RGBDFLOW_BENCH_SIM_LAB
 // The simulated lab as the graph sees it: camera k0's frame at tick 30 after depth.pipeline
 // (colour registered on the depth grid, xyz), the case of markers.detect in five_kinect.json.
 struct SimLabFrame {
@@ -102,8 +105,9 @@ void BM_SimLabThreshold(benchmark::State& st) {
 }
 BENCHMARK(BM_SimLabThreshold)->Unit(benchmark::kMillisecond);
 
-// The same threshold as two whole-frame OpenCV calls (what threshold_hsv did before its
-// row pre-test; baseline.markers does this).
+// The threshold as baseline.markers does it, two whole-frame OpenCV calls (threshold_hsv is the
+// same two calls; a row pre-test that skipped rows without saturated pixels was tried and lost:
+// 0.75 vs 0.55 ms on this frame, where 40-75 % of the rows hold saturated pixels).
 void BM_SimLabThresholdPlainOpenCv(benchmark::State& st) {
   cv::Mat hsv, mask;
   const HsvRange r = yellow_range();
@@ -122,6 +126,7 @@ void BM_SimLabMarkerDetectorFullFrame(benchmark::State& st) {
   st.counters["valid"] = det.detect(f.colour, f.xyz).pose.valid;
 }
 BENCHMARK(BM_SimLabMarkerDetectorFullFrame)->Unit(benchmark::kMillisecond);
+#endif
 
 }  // namespace
 

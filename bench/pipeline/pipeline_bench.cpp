@@ -12,8 +12,9 @@
 //
 //   build-perf/bench/pipeline/rgbdflow_bench_pipeline [--ticks 200] [--repeat 3] [--long 10000]
 //                                                     [--recording DIR] [--threads T]
-// Each graph runs at in_flight 4 (five_kinect.json's) and 2: with a source that never waits
-// (preload) a tick's latency is about in_flight / throughput, so in_flight sets p99 latency.
+// The preloaded graph runs at in_flight 4 (five_kinect.json's), 2 and 1: with a source that
+// never waits (preload) a tick's latency is about in_flight / throughput, so in_flight sets the
+// p99 latency; the cameras of one tick still run in parallel at in_flight 1.
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>
 #include <rgbdflow/registry.hpp>
@@ -30,6 +31,7 @@
 #include <fstream>
 #include <map>
 #include <string>
+#include <malloc.h>
 #include <unistd.h>
 #include <vector>
 
@@ -71,6 +73,7 @@ const fs::path kGraphs = fs::path(RGBDFLOW_SOURCE_DIR) / "graphs";
 Sample run_graph(const Registry& reg, const fs::path& graph, const std::vector<std::string>& sets,
                  std::uint64_t ticks, const fs::path& out, std::size_t in_flight,
                  std::function<void(std::uint64_t)> progress = {}) {
+  malloc_trim(0);  // the previous run's freed images (a preloaded recording) leave the RSS
   GraphDocument doc = load_graph_document(graph);
   // Swapping the source's stage: the simulator's own parameters go (what "params": {"seed": null}
   // does in a variant file), then the overrides apply as --set would.
@@ -148,7 +151,7 @@ int main(int argc, char** argv) {
   fs::create_directories(work);
 
   // The recording: N ticks of the five-Kinect simulator (graphs/sim_record.json).
-  if (recording.empty()) {
+  if (recording.empty() && repeat > 0) {
     std::printf("recording %llu ticks (graphs/sim_record.json) ...\n", static_cast<unsigned long long>(ticks));
     std::fflush(stdout);
     run_graph(reg, kGraphs / "sim_record.json", {}, ticks, work / "record", 0);
@@ -159,19 +162,23 @@ int main(int argc, char** argv) {
       "sim.path=" + fs::absolute(recording).string(), "sim.preload=true"};
 
   struct Config {
-    std::string name;
+    std::string name, label;
     fs::path graph;
     std::vector<std::string> sets;
     std::size_t in_flight = 0;  // 0: the graph's (five_kinect.json: 4)
   };
   const std::vector<Config> configs = {
-      {"fast, preloaded, in_flight 4", kGraphs / "five_kinect.json", playback},
-      {"fast, preloaded, in_flight 2", kGraphs / "five_kinect.json", playback, 2},
-      {"fast, simulator, in_flight 4", kGraphs / "five_kinect.json", {}},
-      {"fast, simulator, in_flight 2", kGraphs / "five_kinect.json", {}, 2},
-      {"baseline, preloaded, in_fl. 4", kGraphs / "five_kinect_baseline.json", playback},
+      {"fast, preloaded, in_flight 4", "pre/4", kGraphs / "five_kinect.json", playback},
+      {"fast, preloaded, in_flight 2", "pre/2", kGraphs / "five_kinect.json", playback, 2},
+      {"fast, simulator, in_flight 4", "sim/4", kGraphs / "five_kinect.json", {}},
+      {"fast, preloaded, in_flight 1", "pre/1", kGraphs / "five_kinect.json", playback, 1},
+      {"baseline, preloaded, in_fl. 4", "base/4", kGraphs / "five_kinect_baseline.json", playback},
   };
   const std::size_t base = configs.size() - 1;
+  // One discarded warm-up run, so no measured run pays the process's one-off costs (first touch
+  // of the image pools, OpenCV's lazily built tables, oneTBB's worker threads).
+  if (repeat > 0)
+    run_graph(reg, configs[0].graph, configs[0].sets, std::min<std::uint64_t>(ticks, 60), work / "warmup", configs[0].in_flight);
   std::vector<std::vector<Sample>> samples(configs.size());
   for (int r = 0; r < repeat; ++r)
     for (std::size_t c = 0; c < configs.size(); ++c) {
@@ -182,6 +189,7 @@ int main(int argc, char** argv) {
     }
 
   const int cameras = 5;
+  if (repeat > 0) {
   std::printf("\n%llu ticks per run, %d runs each, medians; %d cameras at 640x480\n",
               static_cast<unsigned long long>(ticks), repeat, cameras);
   std::printf("%-31s %12s %9s %9s %9s %10s %9s\n", "graph", "cam-frames/s", "ticks/s", "p50 ms", "p99 ms", "peak MiB", "x base");
@@ -207,7 +215,7 @@ int main(int argc, char** argv) {
                 median(p50), median(p99), median(peak), tps[c] / tps[base]);
   }
   std::printf("\nmean ms per call by stage (median over runs):\n%-22s", "stage");
-  for (const auto& c : configs) std::printf(" %14.14s", (c.name.substr(0, c.name.find(',')) + c.name.substr(c.name.rfind(' '))).c_str());
+  for (const auto& c : configs) std::printf(" %9s", c.label.c_str());
   std::printf("\n");
   std::map<std::string, bool> names;
   for (const auto& sv : samples)
@@ -218,28 +226,25 @@ int main(int argc, char** argv) {
       std::vector<double> v;
       for (const auto& s : samples[c])
         if (s.stage_ms.count(name)) v.push_back(s.stage_ms.at(name));
-      if (v.empty()) std::printf(" %14s", "-");
-      else std::printf(" %14.3f", median(v));
+      if (v.empty()) std::printf(" %9s", "-");
+      else std::printf(" %9.3f", median(v));
     }
     std::printf("\n");
   }
 
+  }
+
   if (long_ticks > 0) {
-    // RSS sampled from the progress callback (every 250 ms, while the graph runs).
-    double at_first = 0, at_last = 0;
-    std::uint64_t first_tick = 0, last_tick = 0;
+    // RSS sampled from the progress callback (every 250 ms, while the graph runs) at the first
+    // callback past each 1,000 ticks.
+    std::vector<std::pair<std::uint64_t, double>> rss;
     const Sample s = run_graph(reg, kGraphs / "five_kinect.json", {}, long_ticks, work / "long", 0, [&](std::uint64_t done) {
-      if (first_tick == 0 && done >= 1000) {
-        at_first = rss_mib();
-        first_tick = done;
-      }
-      at_last = rss_mib();
-      last_tick = done;
+      if (done >= 1000 * (rss.size() + 1)) rss.emplace_back(done, rss_mib());
     });
-    std::printf("\nmemory over %llu ticks (simulator source): RSS %.1f MiB at tick %llu, %.1f MiB at tick %llu; "
-                "peak %.1f MiB; %.1f ticks/s\n",
-                static_cast<unsigned long long>(s.ticks), at_first, static_cast<unsigned long long>(first_tick), at_last,
-                static_cast<unsigned long long>(last_tick), s.peak_mib, s.ticks_per_s);
+    std::printf("\nmemory over %llu ticks (simulator source, in_flight 4): %.1f ticks/s, peak %.1f MiB; RSS (MiB) at tick:",
+                static_cast<unsigned long long>(s.ticks), s.ticks_per_s, s.peak_mib);
+    for (const auto& [t, m] : rss) std::printf(" %llu: %.1f", static_cast<unsigned long long>(t), m);
+    std::printf("\n");
   }
   std::printf("load average at the end: %s\n", loadavg().c_str());
   std::error_code ec;
