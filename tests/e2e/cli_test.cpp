@@ -270,6 +270,41 @@ TEST_F(E2E, CtrlCStopsARunWithinASecondWithCompleteOutputs) {
   EXPECT_TRUE(fs::exists(out_ / "accuracy_rf.json"));
 }
 
+// The depth calibration workflow: the simulator writes (raw, true depth) pairs of every sensor,
+// calibrate-depth fits each one's correction and writes it into a copy of the rig.
+TEST_F(E2E, CalibrateDepthFitsEverySensorAndWritesTheRig) {
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 1 --set sim.calibration_csv=calibration.csv --out '" + out_.string() + "'").code, 0);
+  ASSERT_TRUE(fs::exists(out_ / "calibration.csv"));
+  const fs::path rig = out_ / "rig.json";
+  const Result r = rgbdflow("calibrate-depth --pairs '" + (out_ / "calibration.csv").string() +
+                            "' --degree 8 --rig graphs/rigs/lab5.json --out '" + rig.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  // Table 2: a Before and an After row with one RMS per camera; the drifty k4 improves > 3x.
+  auto row = [&](const std::string& name) {
+    std::vector<double> v;
+    const auto at = r.output.find("| " + name + " |");
+    EXPECT_NE(at, std::string::npos) << r.output;
+    std::stringstream ls(r.output.substr(at + name.size() + 4, r.output.find('\n', at) - at - name.size() - 4));
+    for (std::string cell; std::getline(ls, cell, '|');)
+      if (cell.find_first_of("0123456789") != std::string::npos) v.push_back(std::stod(cell));
+    return v;
+  };
+  const auto before = row("Before"), after = row("After");
+  ASSERT_EQ(before.size(), 5u) << r.output;
+  ASSERT_EQ(after.size(), 5u) << r.output;
+  for (std::size_t c = 0; c < 5; ++c) EXPECT_LT(after[c], before[c]) << "camera " << c;
+  EXPECT_LE(after[4], 0.3 * before[4]);
+  // The written rig is a valid rig whose k4 has a degree-8 correction and a K_n.
+  const json doc = json::parse(read_file(rig));
+  EXPECT_EQ(doc["cameras"][4]["id"], "k4");
+  EXPECT_EQ(doc["cameras"][4]["depth_correction"]["coefficients"].size(), 9u);
+  EXPECT_GT(doc["cameras"][4]["depth_correction"]["residual_covariance"][2][2].get<double>(), 0.0);
+  fs::create_directories(out_ / "v");
+  std::ofstream(out_ / "v" / "g.json") << R"({"extends": ")" + (kSource / "graphs" / "five_kinect.json").string() +
+                                              R"(", "rig": ")" + rig.string() + R"("})";
+  EXPECT_EQ(rgbdflow("validate '" + (out_ / "v" / "g.json").string() + "'").code, 0);
+}
+
 TEST_F(E2E, AblateWritesThePapersTables) {
   const Result r = rgbdflow("ablate graphs/ablation/paper.json --frames 150 --out '" + out_.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
