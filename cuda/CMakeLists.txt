@@ -33,5 +33,6 @@ if(TARGET rgbdflow_core)
     SOURCES src/pipeline_cuda_stage.cpp src/detect_cuda_stage.cpp
     LIBS rgbdflow_cuda spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
   # depth_stage_util.hpp: depth.pipeline's parameter helpers, so the twins' schemas stay equal.
-  target_include_directories(rgbdflow-cuda PRIVATE ${PROJECT_SOURCE_DIR}/plugins/depth/src)
+  target_include_directories(rgbdflow-cuda PRIVATE ${PROJECT_SOURCE_DIR}/plugins/depth/src
+                                                   ${PROJECT_SOURCE_DIR}/plugins/markers/src)
 endif()

@@ -12,17 +12,13 @@
 //          max_candidates, single_blob, search_window, window_margin_px, lost_after_ticks
 // Example: {"id": "markers_${camera}", "stage": "markers.detect_cuda"}
 // Throws at configure when there is no CUDA device ("...; use markers.detect").
+#include "detect_stage_base.hpp"  // plugins/markers/src: the CPU twin's ports, parameters, search window
+
 #include <rgbdflow/cuda/device.hpp>
 #include <rgbdflow/cuda/marker_mask_cuda.hpp>
 #include <rgbdflow/cuda/mask_marker_detector.hpp>
-#include <rgbdflow/messages.hpp>
 #include <rgbdflow/plugin.hpp>
 
-#include <spdlog/spdlog.h>
-
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -34,174 +30,40 @@ namespace {
 using markers::MarkerDetection;
 using markers::MarkerDetectorOptions;
 
-class DetectCudaStage final : public Stage {
+class DetectCudaStage final : public markers::DetectStageBase {
  public:
-  // Same parameters as markers.detect (copied: that stage's class is private to its plugin).
   static StageInfo info() {
-    return StageInfo("markers.detect_cuda",
-                     "coloured markers (HSV blobs, mask on the GPU) to the robot's 3D pose, with a predicted search window")
-        .input<DepthFrame>("depth", "xyz and colour registered on the depth grid")
-        .output<PoseMeasurement>("pose", "robot pose in the camera frame (valid = false: no measurement)")
-        .param("h_min", Param::integer(20).minimum(0).maximum(179).describe("hue lower bound (OpenCV H = hue / 2)"))
-        .param("h_max", Param::integer(40).minimum(0).maximum(179).describe("hue upper bound; below h_min wraps around 0"))
-        .param("s_min", Param::integer(100).minimum(0).maximum(255).describe("saturation lower bound"))
-        .param("s_max", Param::integer(255).minimum(0).maximum(255).describe("saturation upper bound"))
-        .param("v_min", Param::integer(40).minimum(0).maximum(255).describe("value lower bound"))
-        .param("v_max", Param::integer(255).minimum(0).maximum(255).describe("value upper bound"))
-        .param("kernel", Param::integer(3).minimum(0).maximum(31).describe("opening (erode, dilate) kernel size, px"))
-        .param("close_kernel", Param::integer(5).minimum(0).maximum(31).describe(
-                                   "closing kernel after the opening, px (fills holes of pixels without depth; 0 or 1 = off)"))
-        .param("hull_centroid", Param::boolean(true).describe(
-                                    "centroid of the blob's convex hull (robust to holes bitten into its rim)"))
-        .param("min_area", Param::number(12).minimum(0).describe("smallest blob area, px"))
-        .param("max_area", Param::number(40000).minimum(0).describe("largest blob area, px"))
-        .param("min_fill", Param::number(0.35).minimum(0).maximum(1).describe("blob area / bounding-box area, at least"))
-        .param("max_aspect", Param::number(3.0).minimum(1).describe("bounding-box aspect ratio, at most"))
-        .param("triangle", Param::number_array({0.15, 0.0, -0.12, 0.12, -0.12, -0.12})
-                               .describe("marker (x, y) on the robot (x forward, y left), m: front, back left, back right"))
-        .param("tolerance", Param::number(0.05).exclusive_minimum(0).describe("allowed error per triangle side, m"))
-        .param("max_candidates", Param::integer(10).minimum(3).describe("largest blobs tried for the triangle"))
-        .param("single_blob", Param::boolean(false).describe("one coloured object: the largest blob is the target"))
-        .param("search_window", Param::boolean(true).describe("search around the predicted markers first"))
-        .param("window_margin_px", Param::integer(40).minimum(0).describe("margin around the predicted markers, px"))
-        .param("lost_after_ticks", Param::integer(5).minimum(1).describe(
-                                       "ticks without detection after which the full frame is searched at once"))
-        .stateful();
+    return markers::detect_stage_info(
+        "markers.detect_cuda", "coloured markers (HSV blobs, mask on the GPU) to the robot's 3D pose, with a predicted search window");
   }
 
-  void configure(const nlohmann::json& p, const StageContext& ctx) override {
+ protected:
+  void configure_detector(const MarkerDetectorOptions& o, const StageContext&) override {
     std::string error;
     if (device_count(&error) == 0)
       throw std::runtime_error(no_device_message("markers.detect_cuda", "markers.detect", error));
-    node_ = ctx.node_id;
-    MarkerDetectorOptions o;
-    o.range = {p.at("h_min").get<int>(), p.at("h_max").get<int>(), p.at("s_min").get<int>(),
-               p.at("s_max").get<int>(), p.at("v_min").get<int>(), p.at("v_max").get<int>()};
-    o.filter.kernel_size = p.at("kernel").get<int>();
-    o.filter.close_size = p.at("close_kernel").get<int>();
-    o.filter.hull_centroid = p.at("hull_centroid").get<bool>();
-    o.filter.min_area = p.at("min_area").get<double>();
-    o.filter.max_area = p.at("max_area").get<double>();
-    o.filter.min_fill = p.at("min_fill").get<double>();
-    o.filter.max_aspect = p.at("max_aspect").get<double>();
-    const auto tri = p.at("triangle").get<std::vector<double>>();
-    if (tri.size() != 6)
-      throw std::invalid_argument("triangle has " + std::to_string(tri.size()) +
-                                  " numbers. Violated constraint: 6 numbers (x, y of the front, back left, back right markers)");
-    for (int i = 0; i < 3; ++i) o.triangle.markers[i] = {tri[2 * i], tri[2 * i + 1]};
-    o.tolerance = p.at("tolerance").get<double>();
-    o.max_candidates = p.at("max_candidates").get<int>();
-    o.single_blob = p.at("single_blob").get<bool>();
-    window_ = p.at("search_window").get<bool>();
-    margin_ = p.at("window_margin_px").get<int>();
-    lost_after_ = p.at("lost_after_ticks").get<std::int64_t>();
     detector_.emplace(o);  // checks the ranges and limits
     mask_options_.range = {o.range.h_min, o.range.h_max, o.range.s_min, o.range.s_max, o.range.v_min, o.range.v_max};
     mask_options_.open_size = o.filter.kernel_size;
     mask_options_.close_size = o.filter.close_size;
   }
 
-  void process(StageIO& io) override {
-    const auto in = io.input<DepthFrame>(0);
-    auto out = std::make_shared<PoseMeasurement>();
-    if (in) {
-      out->stamp = in->stamp;
-      out->truth = in->truth;
-    }
-    if (!in || !in->valid || in->xyz.empty() || in->bgr.empty()) {
-      io.emit(0, std::move(out));
-      return;
-    }
-    if (!mask_ || mask_->width() != in->bgr.cols || mask_->height() != in->bgr.rows)
-      mask_ = std::make_unique<MarkerMaskCuda>(in->bgr.cols, in->bgr.rows, mask_options_);
-    mask_->submit(in->bgr);
+  // The mask of the whole frame, once per tick; the window only restricts the labelling.
+  void prepare(const DepthFrame& in) override {
+    if (!mask_ || mask_->width() != in.bgr.cols || mask_->height() != in.bgr.rows)
+      mask_ = std::make_unique<MarkerMaskCuda>(in.bgr.cols, in.bgr.rows, mask_options_);
+    mask_->submit(in.bgr);
     mask_->wait();
-    const cv::Mat& mask = mask_->mask();
-    const std::uint64_t tick = io.tick();
-    const MarkerDetection* d = nullptr;
-    const cv::Rect w = predicted_window(tick, in->bgr.size());
-    if (w.area() > 0) {
-      d = &detector_->detect(mask, in->xyz, w);
-      if (d->pose.valid) {
-        ++window_hits_;
-      } else {
-        ++window_misses_;
-        d = nullptr;
-      }
-    }
-    if (d == nullptr) {
-      ++full_frame_;
-      d = &detector_->detect(mask, in->xyz);
-    }
-    if (d->pose.valid) {
-      out->valid = true;
-      out->position = d->pose.position;
-      out->rotation = d->pose.orientation;
-      out->markers.reserve(d->markers.size());
-      for (const auto& m : d->markers) out->markers.push_back({m.valid, m.pixel, m.area, m.point});
-      remember(tick, *d);
-    }
-    io.emit(0, std::move(out));
   }
 
-  void finish() override {
-    if (window_hits_ + window_misses_ + full_frame_ == 0) return;
-    spdlog::info("{}: markers.detect_cuda window hits {}, window misses {}, full-frame searches {}", node_,
-                 window_hits_, window_misses_, full_frame_);
+  const MarkerDetection& detect(const DepthFrame& in, const cv::Rect& window) override {
+    return window.area() > 0 ? detector_->detect(mask_->mask(), in.xyz, window) : detector_->detect(mask_->mask(), in.xyz);
   }
 
  private:
-  // Box around the markers' pixel positions predicted for `tick`, widened by the margin; empty
-  // when the window search is off or the track is lost.
-  cv::Rect predicted_window(std::uint64_t tick, cv::Size image) const {
-    if (!window_ || !last_ || tick <= last_->tick || static_cast<std::int64_t>(tick - last_->tick) > lost_after_)
-      return {};
-    Eigen::Vector2d shift = Eigen::Vector2d::Zero();
-    if (prev_ && last_->tick > prev_->tick)
-      shift = (last_->centre - prev_->centre) * (static_cast<double>(tick - last_->tick) /
-                                                 static_cast<double>(last_->tick - prev_->tick));
-    const int dx = static_cast<int>(std::lround(shift.x())), dy = static_cast<int>(std::lround(shift.y()));
-    cv::Rect r = last_->box + cv::Point(dx, dy);
-    r.x -= margin_;
-    r.y -= margin_;
-    r.width += 2 * margin_;
-    r.height += 2 * margin_;
-    return r & cv::Rect(0, 0, image.width, image.height);
-  }
-
-  void remember(std::uint64_t tick, const MarkerDetection& d) {
-    Track t;
-    t.tick = tick;
-    t.box = d.markers.front().box;
-    Eigen::Vector2d c = Eigen::Vector2d::Zero();
-    for (const auto& m : d.markers) {
-      t.box |= m.box;
-      c += m.pixel;
-    }
-    t.centre = c / static_cast<double>(d.markers.size());
-    // A gap longer than the loss limit starts a new track: its velocity is unknown.
-    if (last_ && static_cast<std::int64_t>(tick - last_->tick) <= lost_after_)
-      prev_ = last_;
-    else
-      prev_.reset();
-    last_ = t;
-  }
-
-  struct Track {
-    std::uint64_t tick = 0;
-    cv::Rect box;              // union of the markers' boxes, px
-    Eigen::Vector2d centre{0, 0};  // mean of the marker centroids, px
-  };
-
-  std::string node_;
   std::optional<MaskMarkerDetector> detector_;
   MarkerMaskOptions mask_options_;
   std::unique_ptr<MarkerMaskCuda> mask_;
-  bool window_ = true;
-  int margin_ = 40;
-  std::int64_t lost_after_ = 5;
-  std::optional<Track> last_, prev_;
-  std::uint64_t window_hits_ = 0, window_misses_ = 0, full_frame_ = 0;
 };
 
 RGBDFLOW_REGISTER_STAGE(DetectCudaStage);
