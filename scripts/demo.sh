@@ -8,4 +8,7 @@ build_project
 cd "$RGBDFLOW_ROOT"
 log "running graphs/five_kinect.json -> out/"
 "$BUILD_DIR/apps/rgbdflow" run graphs/five_kinect.json --out out "$@"
+echo
+cat out/accuracy_rf.md
+echo
 log "done: see out/ (accuracy_*.md, fused.tum, trajectory_top.png, error_per_axis.png, stats.json)"
