@@ -9,6 +9,6 @@ cd "$RGBDFLOW_ROOT"
 log "running graphs/five_kinect.json -> out/"
 "$BUILD_DIR/apps/rgbdflow" run graphs/five_kinect.json --out out "$@"
 echo
-cat out/accuracy_rf.md
+[ -f out/accuracy_rf.md ] && cat out/accuracy_rf.md
 echo
 log "done: see out/ (accuracy_*.md, fused.tum, trajectory_top.png, error_per_axis.png, stats.json)"
