@@ -21,30 +21,6 @@ MaskMarkerDetector::MaskMarkerDetector(const markers::MarkerDetectorOptions& opt
   scratch_.reserve(4096);
 }
 
-// As BlobDetector::hull_centroid: the convex hull of each row's leftmost and rightmost pixel of
-// label l (window-local labels, stats s), its polygon centroid.
-void MaskMarkerDetector::hull_centroid(const cv::Mat& labels, int l, const int* s, Blob& b) {
-  points_.clear();
-  const int x0 = s[cv::CC_STAT_LEFT], y0 = s[cv::CC_STAT_TOP];
-  for (int v = y0; v < y0 + s[cv::CC_STAT_HEIGHT]; ++v) {
-    const int* row = labels.ptr<int>(v);
-    int lo = -1, hi = -1;
-    for (int u = x0; u < x0 + s[cv::CC_STAT_WIDTH]; ++u)
-      if (row[u] == l) {
-        if (lo < 0) lo = u;
-        hi = u;
-      }
-    if (lo < 0) continue;
-    points_.emplace_back(lo, v);
-    if (hi != lo) points_.emplace_back(hi, v);
-  }
-  if (points_.size() < 3) return;
-  cv::convexHull(points_, hull_);
-  const cv::Moments m = cv::moments(hull_);
-  if (!(m.m00 > 0.0)) return;
-  b.centroid = {m.m10 / m.m00 + window_.x, m.m01 / m.m00 + window_.y};
-}
-
 const MarkerDetection& MaskMarkerDetector::detect(const cv::Mat& mask, const cv::Mat& xyz, cv::Rect window) {
   if (mask.type() != CV_8UC1 || xyz.type() != CV_32FC3 || mask.size() != xyz.size())
     throw std::invalid_argument("mask marker detector: need mask CV_8UC1 and xyz CV_32FC3 of the same size");
@@ -74,7 +50,11 @@ const MarkerDetection& MaskMarkerDetector::detect(const cv::Mat& mask, const cv:
     b.area = area;
     b.box = cv::Rect(s[cv::CC_STAT_LEFT] + window_.x, s[cv::CC_STAT_TOP] + window_.y, w, h);
     b.label = l;
-    if (f.hull_centroid) hull_centroid(labels, l, s, b);
+    Eigen::Vector2d c;
+    if (f.hull_centroid &&
+        markers::hull_centroid(labels, l, {s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]},
+                               points_, hull_, c))
+      b.centroid = c + Eigen::Vector2d(window_.x, window_.y);
     r.blobs.push_back(b);
   }
   std::sort(r.blobs.begin(), r.blobs.end(), [](const Blob& a, const Blob& b) { return a.area > b.area; });

@@ -103,7 +103,7 @@ class BaselineMarkersStage final : public Stage {
       b.area = area;
       b.box = cv::Rect(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], w, h);
       b.label = l;
-      if (hull_) hull_centroid(l, b);
+      if (hull_) markers::hull_centroid(labels_, l, b.box, points_, hullpts_, b.centroid);
       blobs_.push_back(b);
     }
     std::sort(blobs_.begin(), blobs_.end(), [](const auto& a, const auto& b) { return a.area > b.area; });
@@ -129,27 +129,6 @@ class BaselineMarkersStage final : public Stage {
   }
 
  private:
-  // Centroid of the convex hull of the leftmost and rightmost pixels of each row of label l.
-  void hull_centroid(int l, markers::Blob& b) {
-    points_.clear();
-    for (int v = b.box.y; v < b.box.y + b.box.height; ++v) {
-      const int* row = labels_.ptr<int>(v);
-      int lo = -1, hi = -1;
-      for (int u = b.box.x; u < b.box.x + b.box.width; ++u)
-        if (row[u] == l) {
-          if (lo < 0) lo = u;
-          hi = u;
-        }
-      if (lo < 0) continue;
-      points_.emplace_back(lo, v);
-      if (hi != lo) points_.emplace_back(hi, v);
-    }
-    if (points_.size() < 3) return;
-    cv::convexHull(points_, hullpts_);
-    const cv::Moments m = cv::moments(hullpts_);
-    if (m.m00 > 0.0) b.centroid = {m.m10 / m.m00, m.m01 / m.m00};
-  }
-
   cv::Scalar lo_, hi_;
   cv::Mat open_, close_;
   bool hull_ = true;

@@ -23,28 +23,27 @@ void check_range(const HsvRange& r) {
 
 }  // namespace
 
-// Replaces b.centroid by the centroid of the convex hull of label l's pixels: the hull of the
-// leftmost and rightmost pixel of each row (window-local labels, stats s).
-void BlobDetector::hull_centroid(const cv::Mat& labels, int l, const int* s, Blob& b) {
-  points_.clear();
-  const int x0 = s[cv::CC_STAT_LEFT], y0 = s[cv::CC_STAT_TOP];
-  for (int v = y0; v < y0 + s[cv::CC_STAT_HEIGHT]; ++v) {
+bool hull_centroid(const cv::Mat& labels, int label, const cv::Rect& box, std::vector<cv::Point>& points,
+                   std::vector<cv::Point>& hull, Eigen::Vector2d& centroid) {
+  points.clear();
+  for (int v = box.y; v < box.y + box.height; ++v) {
     const int* row = labels.ptr<int>(v);
     int lo = -1, hi = -1;
-    for (int u = x0; u < x0 + s[cv::CC_STAT_WIDTH]; ++u)
-      if (row[u] == l) {
+    for (int u = box.x; u < box.x + box.width; ++u)
+      if (row[u] == label) {
         if (lo < 0) lo = u;
         hi = u;
       }
     if (lo < 0) continue;
-    points_.emplace_back(lo, v);
-    if (hi != lo) points_.emplace_back(hi, v);
+    points.emplace_back(lo, v);
+    if (hi != lo) points.emplace_back(hi, v);
   }
-  if (points_.size() < 3) return;
-  cv::convexHull(points_, hull_);
-  const cv::Moments m = cv::moments(hull_);
-  if (!(m.m00 > 0.0)) return;  // collinear pixels: keep the mask's centroid
-  b.centroid = {m.m10 / m.m00 + window_.x, m.m01 / m.m00 + window_.y};
+  if (points.size() < 3) return false;
+  cv::convexHull(points, hull);
+  const cv::Moments m = cv::moments(hull);
+  if (!(m.m00 > 0.0)) return false;  // collinear pixels: keep the mask's centroid
+  centroid = {m.m10 / m.m00, m.m01 / m.m00};
+  return true;
 }
 
 void threshold_hsv(const cv::Mat& bgr, const HsvRange& r, cv::Mat& hsv, cv::Mat& mask) {
@@ -130,7 +129,11 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
     b.area = area;
     b.box = cv::Rect(s[cv::CC_STAT_LEFT] + window_.x, s[cv::CC_STAT_TOP] + window_.y, w, h);
     b.label = l;
-    if (filter_.hull_centroid) hull_centroid(labels, l, s, b);
+    Eigen::Vector2d c;
+    if (filter_.hull_centroid &&
+        hull_centroid(labels, l, {s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]},
+                      points_, hull_, c))
+      b.centroid = c + Eigen::Vector2d(window_.x, window_.y);
     blobs_.push_back(b);
   }
   std::sort(blobs_.begin(), blobs_.end(), [](const Blob& a, const Blob& b) { return a.area > b.area; });

@@ -33,7 +33,6 @@ class MaskMarkerDetector {
   const markers::MarkerDetectorOptions& options() const { return options_; }
 
  private:
-  void hull_centroid(const cv::Mat& labels, int label, const int* stats, markers::Blob& b);
 
   markers::MarkerDetectorOptions options_;
   cv::Mat labels_, stats_, centroids_;

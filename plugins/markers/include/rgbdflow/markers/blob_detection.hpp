@@ -58,6 +58,13 @@ struct Blob {
   int label = 0;                   // label in BlobDetector::labels() (within the search window)
 };
 
+// Centroid of a blob's convex hull, in the coordinates of `labels`: the hull of the leftmost and
+// rightmost pixel of each row of `label` inside `box`, and its polygon centroid. Robust to holes
+// bitten into the blob's rim. False (centroid untouched) when the pixels are fewer than three or
+// collinear. `points` and `hull` are the caller's scratch buffers (no allocation once grown).
+bool hull_centroid(const cv::Mat& labels, int label, const cv::Rect& box, std::vector<cv::Point>& points,
+                   std::vector<cv::Point>& hull, Eigen::Vector2d& centroid);
+
 // Owns the buffers of the segmentation, allocated for one image size and reused.
 class BlobDetector {
  public:
@@ -74,7 +81,6 @@ class BlobDetector {
   const BlobFilter& filter() const { return filter_; }
 
  private:
-  void hull_centroid(const cv::Mat& labels, int label, const int* stats, Blob& b);
 
   HsvRange range_;
   BlobFilter filter_;
