@@ -216,6 +216,41 @@ TEST(Simulator, ObstacleBetweenCameraAndRobotHidesIt) {
   EXPECT_GT(std::abs(int(hsv_at(b[0].bgr, cam.rgb.project(p))[0]) - 26), 4);
 }
 
+// A thin obstacle on the colour camera's line of sight to a marker, 2 cm beside the IR
+// camera's: the IR camera sees the marker, the colour camera does not, and the colour image
+// shows the obstacle there.
+TEST(Simulator, MarkerVisibilityFromEachOfTheTwoCameras) {
+  SimConfig cfg = static_config();
+  cfg.render_robot = true;
+  cfg.lighting.off_intervals.clear();
+  const Trajectory traj(cfg.motion, cfg.robot, cfg.seed);
+  const GroundTruth g = traj.at(0.0);
+  const Eigen::Vector3d eye(2.0, 2.0, 2.5);
+  CameraSpec cam = make_camera(eye, g.position);
+  cam.ir_to_rgb.T = Eigen::Vector3d(-0.025, 0.0, 0.0);  // RGB camera 2.5 cm along the IR x axis
+  const RigidTransform rgb_to_world = cam.sim.true_camera_to_world * cam.ir_to_rgb.inverse();
+  const Eigen::Vector3d rgb_eye = rgb_to_world.T;
+  ASSERT_NEAR((rgb_eye - eye).norm(), 0.025, 1e-9);
+  MultiKinectSimulator clear(cfg, {cam});
+  EXPECT_TRUE(clear.marker_visible(g, 0, 0, MultiKinectSimulator::View::kIr));
+  EXPECT_TRUE(clear.marker_visible(g, 0, 0, MultiKinectSimulator::View::kRgb));
+  // 30% of the way from the colour camera: the two lines of sight are 0.7 x 2.5 = 17.5 mm apart
+  // there, the box is 8 mm wide.
+  const Eigen::Vector3d on_rgb_ray = rgb_eye + 0.3 * (g.markers[0] - rgb_eye);
+  cfg.scene.obstacles.push_back(
+      Obstacle{on_rgb_ray - Eigen::Vector3d::Constant(0.004), on_rgb_ray + Eigen::Vector3d::Constant(0.004)});
+  MultiKinectSimulator cut(cfg, {cam});
+  EXPECT_TRUE(cut.marker_visible(g, 0, 0));  // the IR camera by default
+  EXPECT_TRUE(cut.marker_visible(g, 0, 0, MultiKinectSimulator::View::kIr));
+  EXPECT_FALSE(cut.marker_visible(g, 0, 0, MultiKinectSimulator::View::kRgb));
+  std::vector<SimFrame> a, b;
+  clear.render(0, a);
+  cut.render(0, b);
+  const Eigen::Vector2d uv_rgb = cam.rgb.project(rgb_to_world.inverse().apply(g.markers[0]));
+  EXPECT_NEAR(hsv_at(a[0].bgr, uv_rgb)[0], 26, 4);
+  EXPECT_GT(std::abs(int(hsv_at(b[0].bgr, uv_rgb)[0]) - 26), 4);
+}
+
 TEST(Simulator, SameSeedIdenticalFramesDifferentSeedDifferentNoise) {
   auto cams = default_lab_cameras();
   SimConfig cfg;

@@ -336,20 +336,24 @@ cv::Mat MultiKinectSimulator::interference_mask(int camera) const {
   return m;
 }
 
-bool MultiKinectSimulator::marker_visible(const GroundTruth& gt, int camera, int marker) const {
+bool MultiKinectSimulator::marker_visible(const GroundTruth& gt, int camera, int marker, View view) const {
   const CameraState& s = *states_.at(camera);
   const Eigen::Vector3d p = gt.markers.at(marker);
   const Eigen::Vector3d q = s.ir.to_camera(p);
   if (q.z() < config_.range_min || q.z() > config_.range_max) return false;
-  const Eigen::Vector2d px = s.ir.K.project(q);
-  if (px.x() < 0 || px.y() < 0 || px.x() > s.w - 1 || px.y() > s.h - 1) return false;
-  if (s.ir.origin.z() <= p.z()) return false;  // the disc faces up
-  const Eigen::Vector3d d = p - s.ir.origin;
-  if (cast_static(config_.scene, s.ir.origin, d).t < 0.999) return false;
+  const RayGrid& g = view == View::kIr ? s.ir : s.rgb;
+  const int w = view == View::kIr ? s.w : s.rw, h = view == View::kIr ? s.h : s.rh;
+  const Eigen::Vector3d qv = g.to_camera(p);
+  if (qv.z() <= 0) return false;
+  const Eigen::Vector2d px = g.K.project(qv);
+  if (px.x() < 0 || px.y() < 0 || px.x() > w - 1 || px.y() > h - 1) return false;
+  if (g.origin.z() <= p.z()) return false;  // the disc faces up
+  const Eigen::Vector3d d = p - g.origin;
+  if (cast_static(config_.scene, g.origin, d).t < 0.999) return false;
   if (!config_.render_robot) return false;
   const RobotPose rp(config_.robot, gt);
   int ax = 0;
-  const Eigen::Vector3d o = rp.to_robot(s.ir.origin);
+  const Eigen::Vector3d o = rp.to_robot(g.origin);
   return !(ray_box(o, rp.R.transpose() * d, rp.lo, rp.hi, &ax) < 0.999);
 }
 

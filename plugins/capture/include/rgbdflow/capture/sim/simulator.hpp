@@ -98,9 +98,13 @@ class MultiKinectSimulator {
   double stamp(std::uint64_t tick) const { return static_cast<double>(tick) / config_.fps; }
   bool delivers(int camera, std::uint64_t tick) const;
 
-  // Whether marker m's centre is seen by camera c's IR camera at this ground truth: in the
-  // image, in range and not hidden by an obstacle or the robot body (ray cast).
-  bool marker_visible(const GroundTruth& gt, int camera, int marker) const;
+  // Which of a Kinect's two cameras looks.
+  enum class View { kIr, kRgb };
+  // Whether marker m's centre is seen by camera c at this ground truth: in range of the depth
+  // sensor, facing the camera, and, from the chosen view (the IR camera by default, or the
+  // colour camera 2.5 cm beside it), inside the image and not hidden by an obstacle or the robot
+  // body (ray cast). A marker the IR camera sees may still be cut by an obstacle's edge in colour.
+  bool marker_visible(const GroundTruth& gt, int camera, int marker, View view = View::kIr) const;
 
   // Static IR pixels whose surface another camera also sees (where interference may drop
   // them), CV_8UC1 0/1.
