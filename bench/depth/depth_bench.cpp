@@ -87,18 +87,19 @@ void BM_Registration(benchmark::State& st) {
   cv::Mat depth, out(480, 640, CV_8UC3);
   DepthLut::kinect(cam.disparity, {}, {}).apply(raw_frame(1), depth);
   const cv::Mat colour = colour_frame();
-  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb);
+  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb, false, static_cast<int>(st.range(0)));
   for (auto _ : st) {
     reg.apply(depth, colour, out);
     benchmark::DoNotOptimize(out.data);
   }
 }
-BENCHMARK(BM_Registration)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Registration)->Arg(0)->Arg(3)->ArgName("hole_fill")->Unit(benchmark::kMillisecond);
 
 void BM_FusedPipeline(benchmark::State& st) {
   CameraSpec cam = kinect_camera();
   DepthPipelineOptions o;
   o.temporal_filter = st.range(0) != 0;
+  o.colour_hole_fill = static_cast<int>(st.range(1));
   DepthPipeline p(cam, o);
   const cv::Mat r0 = raw_frame(1), r1 = raw_frame(2), colour = colour_frame();
   int k = 0;
@@ -107,7 +108,13 @@ void BM_FusedPipeline(benchmark::State& st) {
     benchmark::DoNotOptimize(p.colour().data);
   }
 }
-BENCHMARK(BM_FusedPipeline)->Arg(1)->Arg(0)->ArgName("filter")->Unit(benchmark::kMillisecond);
+// hole_fill 3 is what depth.pipeline runs by default.
+BENCHMARK(BM_FusedPipeline)
+    ->Args({1, 3})
+    ->Args({1, 0})
+    ->Args({0, 3})
+    ->ArgNames({"filter", "hole_fill"})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_FusedPipelineTum(benchmark::State& st) {
   CameraSpec cam;

@@ -55,6 +55,10 @@ DepthPipelineCuda::DepthPipelineCuda(const CameraSpec& camera, const depth::Dept
     throw std::invalid_argument("colour registration: registered depth must have the colour size");
   if (options.temporal_filter) coeff_ = depth::KalmanCoefficients::from(options.filter);
   identity_ = camera.depth_registered;
+  if (options.colour_hole_fill < 0)
+    throw std::invalid_argument("colour registration: hole fill must be >= 0 pixels, got " +
+                                std::to_string(options.colour_hole_fill));
+  hole_fill_ = options.colour_hole_fill;
   for (int i = 0; i < 3; ++i) {
     T_[i] = static_cast<float>(camera.ir_to_rgb.T[i]);
     for (int j = 0; j < 3; ++j) R_[3 * i + j] = static_cast<float>(camera.ir_to_rgb.R(i, j));
@@ -163,6 +167,7 @@ void DepthPipelineCuda::launch() {
   a.rgb_w = rgb_w_;
   a.rgb_h = rgb_h_;
   a.identity = identity_;
+  a.hole_fill = hole_fill_;
   a.depth_out = d_depth_;
   a.xyz_out = d_xyz_;
   a.colour_out = d_colour_out_;

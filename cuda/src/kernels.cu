@@ -32,18 +32,36 @@ __global__ void depth_kernel(DepthKernelArgs a) {
     a.p_state[i] = p_new;
     z = z_new;
   }
-  if (a.depth_out != nullptr) a.depth_out[i] = z;
+  a.depth_out[i] = z;
   const float axu = a.ax[u], byv = a.by[v];
   if (a.xyz_out != nullptr) {  // back_project_row
     a.xyz_out[3 * i + 0] = axu * z;
     a.xyz_out[3 * i + 1] = byv * z;
     a.xyz_out[3 * i + 2] = z;
   }
-  if (a.colour_out == nullptr) return;
+}
+
+// Registration of colour to the depth grid, after depth_kernel has written the whole depth image
+// (the hole fill reads neighbours of the same row). The same expressions as hole_fill_row,
+// registration_row / identity_row and gather_row of depth_kernels.hpp.
+__global__ void registration_kernel(DepthKernelArgs a) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= a.w * a.h) return;
+  const int u = i % a.w, v = i / a.w;
+  const float* row = a.depth_out + (i - u);
+  float z = row[u];
+  for (int k = 1; k <= a.hole_fill && !(z > 0.0f); ++k) {  // hole_fill_row
+    if (u - k >= 0 && row[u - k] > 0.0f)
+      z = row[u - k];
+    else if (u + k < a.w && row[u + k] > 0.0f)
+      z = row[u + k];
+  }
+  z = z > 0.0f ? z : 0.0f;
   int index;
   if (a.identity) {  // identity_row
     index = z > 0.0f ? i : -1;
   } else {  // registration_row
+    const float axu = a.ax[u], byv = a.by[v];
     const float b0 = byv * a.R[1] + a.R[2];
     const float b1 = byv * a.R[4] + a.R[5];
     const float b2 = byv * a.R[7] + a.R[8];
@@ -108,6 +126,7 @@ int blocks(int n) { return (n + kBlock - 1) / kBlock; }
 
 void launch_depth(const DepthKernelArgs& a, cudaStream_t stream) {
   depth_kernel<<<blocks(a.w * a.h), kBlock, 0, stream>>>(a);
+  if (a.colour_out != nullptr) registration_kernel<<<blocks(a.w * a.h), kBlock, 0, stream>>>(a);
 }
 
 void launch_hsv_threshold(const std::uint8_t* bgr, int w, int h, const HsvBounds& bounds,

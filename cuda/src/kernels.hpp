@@ -11,7 +11,9 @@
 namespace rgbdflow::cuda::detail {
 
 // The fused depth chain of depth::DepthPipeline, one thread per pixel of the w x h depth grid
-// (see depth_kernels.hpp of plugins/depth for the per-pixel formulas this reproduces).
+// (see depth_kernels.hpp of plugins/depth for the per-pixel formulas this reproduces): a depth
+// kernel (LUT, filter, depth, xyz), then, with colour_out, a registration kernel that reads the
+// finished depth image (its hole fill needs the row's neighbours). depth_out is required.
 struct DepthKernelArgs {
   const std::uint16_t* raw = nullptr;  // w x h
   const float* lut = nullptr;          // lut_last + 1 entries
@@ -26,7 +28,8 @@ struct DepthKernelArgs {
   float fx = 0, fy = 0, cx = 0, cy = 0;  // RGB intrinsics
   int rgb_w = 0, rgb_h = 0;
   bool identity = false;               // depth already on the colour grid
-  float* depth_out = nullptr;          // w x h, may be null
+  int hole_fill = 0;                   // registration hole fill, px along a row
+  float* depth_out = nullptr;          // w x h
   float* xyz_out = nullptr;            // w x h x 3, may be null
   std::uint8_t* colour_out = nullptr;  // w x h x 3, may be null
   int w = 0, h = 0;

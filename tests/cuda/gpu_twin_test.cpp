@@ -81,13 +81,26 @@ void expect_depth_twins(const depth::DepthPipelineOptions& options) {
         EXPECT_LE(max_abs_diff(cpu.depth(), gpu.depth()), 1e-6);
         EXPECT_EQ(max_abs_diff(cpu.depth(), gpu.depth()), 0.0) << "expected bit-equal depth";
       }
-      if (options.outputs & depth::kOutputXyz) EXPECT_LE(max_abs_diff(cpu.xyz(), gpu.xyz()), 1e-6);
-      if (options.outputs & depth::kOutputColour) EXPECT_EQ(max_abs_diff(cpu.colour(), gpu.colour()), 0.0);
+      if (options.outputs & depth::kOutputXyz) {
+        EXPECT_LE(max_abs_diff(cpu.xyz(), gpu.xyz()), 1e-6);
+      }
+      if (options.outputs & depth::kOutputColour) {
+        EXPECT_EQ(max_abs_diff(cpu.colour(), gpu.colour()), 0.0);
+      }
     }
   }
 }
 
 TEST_F(GpuTwin, DepthPipelineEqualsCpuOverTicksWithTheFilter) { expect_depth_twins({}); }
+
+TEST_F(GpuTwin, DepthPipelineEqualsCpuWithTheColourHoleFill) {
+  for (const int fill : {1, 3, 8}) {
+    SCOPED_TRACE("hole fill " + std::to_string(fill));
+    depth::DepthPipelineOptions o;
+    o.colour_hole_fill = fill;
+    expect_depth_twins(o);
+  }
+}
 
 TEST_F(GpuTwin, DepthPipelineEqualsCpuWithoutFilterValidityOrCorrection) {
   depth::DepthPipelineOptions o;

@@ -8,7 +8,7 @@
 // Inputs:  depth  DepthFrame        xyz and bgr on the depth grid
 // Outputs: pose   PoseMeasurement   camera frame; valid = false: no measurement this tick
 // Params:  h_min 20, h_max 40, s_min 100, s_max 255, v_min 40, v_max 255; kernel 3;
-//          close_kernel 5; hull_centroid true; min_area 12; max_area 40000; min_fill 0.35;
+//          close_kernel 3; hull_centroid true; min_area 12; max_area 40000; min_fill 0.35;
 //          max_aspect 3; tolerance 0.05; max_candidates 10 (as markers.detect)
 // Example: {"id": "markers_${camera}", "stage": "baseline.markers"}
 #include <rgbdflow/markers/marker_detector.hpp>
@@ -40,7 +40,7 @@ class BaselineMarkersStage final : public Stage {
         .param("v_min", Param::integer(40).minimum(0).maximum(255).describe("value lower bound"))
         .param("v_max", Param::integer(255).minimum(0).maximum(255).describe("value upper bound"))
         .param("kernel", Param::integer(3).minimum(0).maximum(31).describe("opening kernel, px (0 or 1 = off)"))
-        .param("close_kernel", Param::integer(5).minimum(0).maximum(31).describe("closing kernel, px (0 or 1 = off)"))
+        .param("close_kernel", Param::integer(3).minimum(0).maximum(31).describe("closing kernel, px (0 or 1 = off)"))
         .param("hull_centroid", Param::boolean(true).describe("centroid of the blob's convex hull"))
         .param("min_area", Param::number(12).minimum(0).describe("smallest blob area, px"))
         .param("max_area", Param::number(40000).minimum(0).describe("largest blob area, px"))

@@ -61,6 +61,35 @@ inline void back_project_row(const float* z, const float* ax, float by, float* x
   }
 }
 
+// One row of registration depth: a valid depth (> 0) is kept; a pixel without depth takes the
+// depth of the nearest valid pixel of the same row at most `radius` pixels away (the left one on
+// a tie), or stays 0 (negative and NaN depths count as none). Used only to look up colour for
+// small holes (IR interference, speckle dropouts): the colour camera still sees those surfaces,
+// and a neighbour's depth puts the lookup within a fraction of a pixel of the right colour pixel
+// (the parallax error is f_rgb |T| |1/z - 1/z'|). The CUDA twin (cuda/src/kernels.cu) searches
+// k = 1..radius per pixel, which selects the same neighbour.
+inline void hole_fill_row(const float* z, float* out, int n, int radius) {
+  for (int i = 0; i < n; ++i) out[i] = z[i] > 0.0f ? z[i] : 0.0f;
+  // Pass k fills what is still empty from distance k, left first: the nearest valid pixel,
+  // left on a tie. Each pass is a branch-free select over the row (vectorised), with the few
+  // pixels within k of the row's ends done apart.
+  for (int k = 1; k <= radius && k < n; ++k) {
+    auto at = [z, n](int j) { return j >= 0 && j < n ? z[j] : 0.0f; };
+    for (int i = 0; i < k; ++i) {
+      const float l = at(i - k), r = at(i + k);
+      out[i] = out[i] > 0.0f ? out[i] : (l > 0.0f ? l : (r > 0.0f ? r : 0.0f));
+    }
+    for (int i = k; i < n - k; ++i) {
+      const float l = z[i - k], r = z[i + k];
+      out[i] = out[i] > 0.0f ? out[i] : (l > 0.0f ? l : (r > 0.0f ? r : 0.0f));
+    }
+    for (int i = n - k > k ? n - k : k; i < n; ++i) {
+      const float l = at(i - k), r = at(i + k);
+      out[i] = out[i] > 0.0f ? out[i] : (l > 0.0f ? l : (r > 0.0f ? r : 0.0f));
+    }
+  }
+}
+
 // One row of registration indices: for depth z at ray (ax[u], by, 1),
 // p' = R (z ray) + T = z (ax R.col0 + (by R.col1 + R.col2)) + T, projected and rounded to the
 // nearest RGB pixel (floor(x + 0.5)); -1 when z <= 0, p'.z <= 0 or outside the colour image.

@@ -16,9 +16,10 @@ DepthPipeline::DepthPipeline(const CameraSpec& camera, const DepthPipelineOption
     : options_(options),
       grid_(grid_of(camera)),
       lut_(DepthLut::for_camera(camera, options.lut)),
-      registration_(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered),
+      registration_(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered, options.colour_hole_fill),
       rays_(grid_),
       row_depth_(grid_.width),
+      row_filled_(grid_.width),
       row_index_(grid_.width) {
   if (options.temporal_filter) filter_.emplace(grid_.width, grid_.height, options.filter);
   const cv::Size size(grid_.width, grid_.height);
@@ -66,7 +67,7 @@ RGBDFLOW_PIXEL_CLONES void DepthPipeline::process_into(const cv::Mat& raw, const
                          z, filter_->coefficients(), w);
     if (want_xyz) detail::back_project_row(z, rays_.ax.data(), rays_.by[v], xyz_out.ptr<float>(v), w);
     if (want_colour) {
-      registration_.row_indices(v, z, row_index_.data());
+      registration_.row_indices(v, z, row_filled_.data(), row_index_.data());
       detail::gather_row(colour.data, row_index_.data(), colour_out.ptr<std::uint8_t>(v), w,
                          registration_.rgb_width() * registration_.rgb_height() - 1);
     }

@@ -37,6 +37,14 @@ class MatPool {
   std::vector<cv::Mat> mats_;
 };
 
+// The colour registration's hole fill (projection.hpp), shared by depth.pipeline, its GPU twin
+// and depth.project.
+inline Param colour_hole_fill_param() {
+  return Param::integer(3).minimum(0).maximum(32).describe(
+      "register colour into depth holes: a pixel without depth takes the depth of the nearest valid "
+      "pixel of its row at most this many pixels away (0: holes stay black); the depth keeps its holes");
+}
+
 // Parameters of the per-pixel temporal filter, shared by depth.pipeline and depth.temporal_filter.
 inline StageInfo& add_filter_params(StageInfo& info) {
   return info

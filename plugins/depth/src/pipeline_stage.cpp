@@ -14,6 +14,8 @@
 //          temporal_filter bool, default true     per-pixel Kalman filter (ALGORITHMS.md 3)
 //          q_abs, q_rel, gate_sigma, sigma_coeff, noise_model   its options (temporal_filter.hpp)
 //          registration    bool, default true     colour registered to the depth grid (bgr)
+//          colour_hole_fill int px, default 3     colour also for depth holes, from the nearest
+//                                                 valid depth of the row (projection.hpp)
 // Example: {"id": "depth_${camera}", "stage": "depth.pipeline", "params": {"temporal_filter": true}}
 #include "pipeline_stage_base.hpp"
 

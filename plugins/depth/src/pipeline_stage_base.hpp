@@ -25,7 +25,8 @@ inline StageInfo pipeline_stage_info(std::string name, std::string summary) {
       .param("correction", Param::boolean(true).describe(
                                "apply the rig camera's depth correction polynomial (as a lookup table)"))
       .param("temporal_filter", Param::boolean(true).describe("per-pixel temporal Kalman filter"))
-      .param("registration", Param::boolean(true).describe("register the colour onto the depth grid"));
+      .param("registration", Param::boolean(true).describe("register the colour onto the depth grid"))
+      .param("colour_hole_fill", stage::colour_hole_fill_param());
   stage::add_filter_params(info);
   return info.stateful();
 }
@@ -49,6 +50,7 @@ class PipelineStageBase : public Stage {
     options_.filter = stage::filter_options(p, &camera_);
     options_.outputs = kOutputDepth | kOutputXyz;
     registration_ = p.at("registration").get<bool>();
+    options_.colour_hole_fill = p.at("colour_hole_fill").get<int>();
     // Built now for the rig's description (checks the options); rebuilt once if the frames say
     // otherwise (a TUM recording on a Kinect rig).
     build(camera_, registration_);

@@ -7,7 +7,9 @@
 //          frame  RgbdFrame   (optional) the camera frame whose colour is registered
 // Outputs: depth  DepthFrame  depth (shared, not copied), xyz, bgr (empty without `frame` or
 //                             with registration off)
-// Params:  registration  bool, default true
+// Params:  registration      bool, default true
+//          colour_hole_fill  int px, default 3: colour for depth holes from the nearest valid
+//                            depth of the row (projection.hpp); 0 leaves them black
 // Example: {"id": "proj_${camera}", "stage": "depth.project"}
 #include "depth_kernels.hpp"
 #include "depth_stage_util.hpp"
@@ -29,12 +31,14 @@ class ProjectStage final : public Stage {
         .optional_input<RgbdFrame>("frame", "the camera frame whose colour is registered")
         .output<DepthFrame>("depth", "depth with xyz and registered bgr")
         .param("registration", Param::boolean(true).describe("register the colour onto the depth grid"))
+        .param("colour_hole_fill", stage::colour_hole_fill_param())
         .stateful();  // serial: owns image pools
   }
 
   void configure(const nlohmann::json& p, const StageContext& ctx) override {
     camera_ = stage::camera_of(ctx);
     registration_ = p.at("registration").get<bool>();
+    hole_fill_ = p.at("colour_hole_fill").get<int>();
   }
 
   void process(StageIO& io) override {
@@ -62,9 +66,10 @@ class ProjectStage final : public Stage {
       throw std::invalid_argument("depth.project: colour must be a continuous CV_8UC3 image");
     if (!rays_ || registered != built_registered_ || (colour && !registration_for(cam))) {
       rays_.emplace(grid);
-      registration_map_.emplace(grid, cam.rgb, cam.ir_to_rgb, registered);
+      registration_map_.emplace(grid, cam.rgb, cam.ir_to_rgb, registered, hole_fill_);
       built_registered_ = registered;
       index_.assign(grid.width, -1);
+      filled_.assign(grid.width, 0.0f);
     }
     const cv::Mat& depth = in->depth;
     out->depth = depth;
@@ -74,7 +79,7 @@ class ProjectStage final : public Stage {
       const float* z = depth.ptr<float>(v);
       detail::back_project_row(z, rays_->ax.data(), rays_->by[v], out->xyz.ptr<float>(v), depth.cols);
       if (colour) {
-        registration_map_->row_indices(v, z, index_.data());
+        registration_map_->row_indices(v, z, filled_.data(), index_.data());
         detail::gather_row(frame->bgr.data, index_.data(), out->bgr.ptr<std::uint8_t>(v), depth.cols,
                            frame->bgr.cols * frame->bgr.rows - 1);
       }
@@ -91,9 +96,11 @@ class ProjectStage final : public Stage {
 
   CameraSpec camera_;
   bool registration_ = true, built_registered_ = false;
+  int hole_fill_ = 3;
   std::optional<RayTable> rays_;
   std::optional<ColourRegistration> registration_map_;
   std::vector<int> index_;
+  std::vector<float> filled_;
   stage::MatPool xyz_pool_, bgr_pool_;
 };
 

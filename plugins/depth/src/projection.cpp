@@ -26,7 +26,7 @@ RGBDFLOW_PIXEL_CLONES void back_project(const cv::Mat& depth, const Intrinsics& 
 }
 
 ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intrinsics& rgb,
-                                       const RigidTransform& ir_to_rgb, bool identity)
+                                       const RigidTransform& ir_to_rgb, bool identity, int hole_fill)
     : rays_(depth_grid),
       w_(depth_grid.width),
       h_(depth_grid.height),
@@ -36,7 +36,11 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
       fy_(static_cast<float>(rgb.fy)),
       cx_(static_cast<float>(rgb.cx)),
       cy_(static_cast<float>(rgb.cy)),
-      identity_(identity) {
+      identity_(identity),
+      hole_fill_(hole_fill) {
+  if (hole_fill < 0)
+    throw std::invalid_argument("colour registration: hole fill must be >= 0 pixels, got " +
+                                std::to_string(hole_fill));
   if (identity && (w_ != rgb_w_ || h_ != rgb_h_))
     throw std::invalid_argument("colour registration: registered depth must have the colour size");
   for (int i = 0; i < 3; ++i) {
@@ -45,7 +49,12 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
   }
 }
 
-RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float* depth_row, int* index_out) const {
+RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float* depth_row, float* scratch,
+                                                          int* index_out) const {
+  if (hole_fill_ > 0) {
+    detail::hole_fill_row(depth_row, scratch, w_, hole_fill_);
+    depth_row = scratch;
+  }
   if (identity_)
     detail::identity_row(depth_row, row, w_, index_out, w_);
   else
@@ -62,9 +71,10 @@ void ColourRegistration::apply(const cv::Mat& depth, const cv::Mat& colour, cv::
     throw std::invalid_argument("colour registration: colour must be continuous CV_8UC3 of " +
                                 std::to_string(rgb_w_) + "x" + std::to_string(rgb_h_));
   out.create(depth.size(), CV_8UC3);
-  std::vector<int> index(w_);  // one row; the fused pipeline keeps its own
+  std::vector<int> index(w_);  // one row each; the fused pipeline keeps its own
+  std::vector<float> filled(w_);
   for (int v = 0; v < h_; ++v) {
-    row_indices(v, depth.ptr<float>(v), index.data());
+    row_indices(v, depth.ptr<float>(v), filled.data(), index.data());
     detail::gather_row(colour.data, index.data(), out.ptr<std::uint8_t>(v), w_, rgb_w_ * rgb_h_ - 1);
   }
 }

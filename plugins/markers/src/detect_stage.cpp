@@ -15,8 +15,9 @@
 // Params:  h_min 20, h_max 40, s_min 100, s_max 255, v_min 40, v_max 255   HSV range (OpenCV
 //                                   8-bit: H = hue / 2; h_min > h_max wraps around red)
 //          kernel 3                 opening kernel, px (0 or 1 = off)
-//          close_kernel 5           closing kernel after it, px: fills holes left by pixels
-//                                   without depth (IR interference); 0 or 1 = off
+//          close_kernel 3           closing kernel after it, px: fills pinholes of colour
+//                                   noise (depth holes get colour from depth.pipeline's
+//                                   colour_hole_fill); 0 or 1 = off
 //          hull_centroid true       centroid of the blob's convex hull (robust to rim holes)
 //          min_area 12, max_area 40000 px; min_fill 0.35; max_aspect 3   blob acceptance
 //          triangle [0.15, 0, -0.12, 0.12, -0.12, -0.12]   marker (x, y) on the robot, m, front first

@@ -40,8 +40,8 @@ inline StageInfo detect_stage_info(std::string name, std::string summary) {
       .param("v_min", Param::integer(40).minimum(0).maximum(255).describe("value lower bound"))
       .param("v_max", Param::integer(255).minimum(0).maximum(255).describe("value upper bound"))
       .param("kernel", Param::integer(3).minimum(0).maximum(31).describe("opening (erode, dilate) kernel size, px"))
-      .param("close_kernel", Param::integer(5).minimum(0).maximum(31).describe(
-                                 "closing kernel after the opening, px (fills holes of pixels without depth; 0 or 1 = off)"))
+      .param("close_kernel", Param::integer(3).minimum(0).maximum(31).describe(
+                                 "closing kernel after the opening, px (fills pinholes of colour noise; 0 or 1 = off)"))
       .param("hull_centroid", Param::boolean(true).describe(
                                   "centroid of the blob's convex hull (robust to holes bitten into its rim)"))
       .param("min_area", Param::number(12).minimum(0).describe("smallest blob area, px"))

@@ -37,12 +37,16 @@ cv::Mat random_colour(std::mt19937& rng) {
 
 double max_abs_diff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
 
-TEST(DepthPipeline, FusedEqualsSeparateStepsKinect) {
+class FusedKinect : public ::testing::TestWithParam<int> {};  // the colour hole fill, px
+
+TEST_P(FusedKinect, EqualsSeparateSteps) {
   const CameraSpec cam = kinect_camera();
-  DepthPipeline fused(cam);
+  DepthPipelineOptions options;
+  options.colour_hole_fill = GetParam();
+  DepthPipeline fused(cam, options);
   const DepthLut lut = DepthLut::kinect(cam.disparity, cam.correction, {});
   TemporalDepthFilter filter(640, 480);
-  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb);
+  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb, false, GetParam());
   std::mt19937 rng(11);
   const cv::Mat base = random_raw(rng, 600, 1030);  // includes levels outside 0.8-4.5 m
   for (int k = 0; k < 4; ++k) {
@@ -63,6 +67,8 @@ TEST(DepthPipeline, FusedEqualsSeparateStepsKinect) {
   EXPECT_GT(cv::countNonZero(fused.depth()), 100000);
   EXPECT_GT(cv::countNonZero(fused.colour().reshape(1)), 100000);
 }
+
+INSTANTIATE_TEST_SUITE_P(HoleFill, FusedKinect, ::testing::Values(0, 3));
 
 TEST(DepthPipeline, StepsSwitchOffAndOutputsAreSelectable) {
   const CameraSpec cam = kinect_camera();
@@ -116,6 +122,40 @@ TEST(DepthPipeline, TumRegisteredDepthEqualsSeparateSteps) {
       const bool valid = d >= 4000 && d <= 22500;  // 0.8-4.5 m at 5000 per metre
       ASSERT_EQ(fused.colour().at<cv::Vec3b>(v, u), valid ? colour.at<cv::Vec3b>(v, u) : cv::Vec3b(0, 0, 0));
     }
+}
+
+TEST(DepthPipeline, TumHoleFillColoursPixelsNearValidDepthOfTheirRow) {
+  CameraSpec cam;
+  cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
+  cam.depth_registered = true;
+  cam.depth_scale = 5000.0;
+  DepthPipelineOptions options;
+  options.colour_hole_fill = 2;
+  options.temporal_filter = false;
+  DepthPipeline fused(cam, options);
+  std::mt19937 rng(4);
+  const cv::Mat raw = random_raw(rng, 0, 30000);
+  const cv::Mat colour = random_colour(rng);
+  fused.process(raw, colour);
+  auto valid = [&](int v, int u) {
+    if (u < 0 || u >= 640) return false;
+    const int d = raw.at<std::uint16_t>(v, u);
+    return d >= 4000 && d <= 22500;
+  };
+  int filled = 0;
+  for (int v = 0; v < 480; v += 7)
+    for (int u = 0; u < 640; ++u) {
+      // Identity registration: a pixel's own colour where it, or a pixel of its row at most 2 px
+      // away, has valid depth; the depth itself keeps the hole.
+      const bool near = valid(v, u) || valid(v, u - 1) || valid(v, u + 1) || valid(v, u - 2) || valid(v, u + 2);
+      ASSERT_EQ(fused.colour().at<cv::Vec3b>(v, u), near ? colour.at<cv::Vec3b>(v, u) : cv::Vec3b(0, 0, 0))
+          << "v " << v << " u " << u;
+      if (!valid(v, u)) {
+        ASSERT_EQ(fused.depth().at<float>(v, u), 0.0f);
+        if (near) ++filled;
+      }
+    }
+  EXPECT_GT(filled, 1000);
 }
 
 TEST(DepthPipeline, RejectsWrongInput) {

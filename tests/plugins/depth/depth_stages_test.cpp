@@ -35,9 +35,13 @@ TEST(DepthProjectStage, RegistrationLandsOnTheHandComputedPixel) {
   //        -> (u', v') = (320 + 500 * 0.022, 240 + 500 * 0.166) = (331, 323).
   //   The other convention p' = R^T (p - T) = R^T (0.276, -0.012, 2) = (-0.012, -0.276, 2)
   //        -> (317, 171): painted in another colour, it must not be picked.
+  // The hole fill (default 3 px) registers pixel (401, 240), without depth, with its left
+  // neighbour's 2 m: p = (81 * 2 / 500, 0, 2) = (0.324, 0, 2), p' = (0.044, 0.336, 2)
+  //        -> (u', v') = (320 + 500 * 0.022, 240 + 500 * 0.168) = (331, 324).
   cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(10, 10, 10));
   bgr.at<cv::Vec3b>(323, 331) = {0, 0, 255};
   bgr.at<cv::Vec3b>(171, 317) = {255, 0, 0};
+  bgr.at<cv::Vec3b>(324, 331) = {0, 255, 0};
   auto depth = std::make_shared<DepthFrame>();
   depth->valid = true;
   depth->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(0));
@@ -47,7 +51,13 @@ TEST(DepthProjectStage, RegistrationLandsOnTheHandComputedPixel) {
   const auto out = project.run<DepthFrame>(0, {depth, colour_frame(bgr)});
   ASSERT_TRUE(out->valid);
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 400), cv::Vec3b(0, 0, 255));
-  EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 401), cv::Vec3b(0, 0, 0));  // no depth: black
+  EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 401), cv::Vec3b(0, 255, 0));
+  EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 404), cv::Vec3b(0, 0, 0));  // 4 px from depth: black
+  EXPECT_EQ(out->depth.at<float>(240, 401), 0.0f);                   // the depth keeps its hole
+  StageRunner no_fill("depth.project", {{"colour_hole_fill", 0}}, rig);
+  const auto plain = no_fill.run<DepthFrame>(0, {depth, colour_frame(bgr)});
+  EXPECT_EQ(plain->bgr.at<cv::Vec3b>(240, 400), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(plain->bgr.at<cv::Vec3b>(240, 401), cv::Vec3b(0, 0, 0));  // no depth: black
   const cv::Vec3f p = out->xyz.at<cv::Vec3f>(240, 400);
   EXPECT_NEAR(p[0], 0.32, 1e-6);
   EXPECT_NEAR(p[1], 0.0, 1e-6);
@@ -80,12 +90,15 @@ TEST(DepthProjectStage, RegisteredDepthTakesTheColourOfTheSamePixelUpToTheImages
   depth->valid = true;
   depth->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(1.5));
   depth->depth.at<float>(0, 1) = 0.0f;
-  StageRunner project("depth.project", {}, make_rig({cam}));
+  StageRunner project("depth.project", {{"colour_hole_fill", 0}}, make_rig({cam}));
   const auto out = project.run<DepthFrame>(0, {depth, frame});
   cv::Mat expected = bgr.clone();
   expected.at<cv::Vec3b>(0, 1) = {0, 0, 0};
   EXPECT_EQ(cv::norm(out->bgr, expected, cv::NORM_INF), 0.0);
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(479, 639), bgr.at<cv::Vec3b>(479, 639));
+  // With the hole fill (default), the pixel without depth takes its own colour too.
+  StageRunner filled("depth.project", {}, make_rig({cam}));
+  EXPECT_EQ(cv::norm(filled.run<DepthFrame>(0, {depth, frame})->bgr, bgr, cv::NORM_INF), 0.0);
 }
 
 TEST(DepthStages, DropoutTicksEmitInvalidFrames) {

@@ -73,6 +73,44 @@ TEST(ColourRegistration, OutsideAndBehindAreBlack) {
   EXPECT_EQ(cv::countNonZero(out.reshape(1)), 0);
 }
 
+// Row 300 has depth 2 m up to u = 397 and 3 m from u = 403; u = 398..402 has none. With
+// R = I, T = (0.025, -0.01, 0.05):
+//   u = 400 with 2 m (the left neighbour wins the tie at distance 3): the case above, (418, 307);
+//   u = 401 with 3 m (right neighbour at distance 2): p = (81 * 3 / 500, 60 * 3 / 500, 3)
+//   = (0.486, 0.36, 3), p' = (0.511, 0.35, 3.05), u' = 520 * 0.511 / 3.05 + 330 = 417.12 -> 417,
+//   v' = 510 * 0.35 / 3.05 + 250 = 308.52 -> 309.
+TEST(ColourRegistration, HoleFillRegistersHolesWithTheNearestValidDepthOfTheRow) {
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(0));
+  for (int u = 300; u <= 397; ++u) depth.at<float>(300, u) = 2.0f;
+  for (int u = 403; u <= 500; ++u) depth.at<float>(300, u) = 3.0f;
+  cv::Mat colour(480, 640, CV_8UC3, cv::Scalar(10, 20, 30));
+  colour.at<cv::Vec3b>(307, 418) = cv::Vec3b(200, 100, 50);
+  colour.at<cv::Vec3b>(309, 417) = cv::Vec3b(201, 101, 51);
+  RigidTransform t;
+  t.T = {0.025, -0.01, 0.05};
+  const cv::Mat depth_before = depth.clone();
+  cv::Mat out;
+  ColourRegistration(kIr, kRgb, t, false, 3).apply(depth, colour, out);
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 400), cv::Vec3b(200, 100, 50));
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 401), cv::Vec3b(201, 101, 51));
+  for (int u = 398; u <= 402; ++u) EXPECT_NE(out.at<cv::Vec3b>(300, u), cv::Vec3b(0, 0, 0)) << "u = " << u;
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 297), cv::Vec3b(10, 20, 30));  // 3 px from valid depth
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 503), cv::Vec3b(10, 20, 30));
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 296), cv::Vec3b(0, 0, 0));  // 4 px: black
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 504), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(out.at<cv::Vec3b>(301, 400), cv::Vec3b(0, 0, 0));  // other rows are not used
+  EXPECT_EQ(cv::norm(depth, depth_before, cv::NORM_INF), 0.0);  // the depth keeps its holes
+  // Radius 2: u = 400 is 3 px from both sides and stays black; 399 and 401 are filled.
+  ColourRegistration(kIr, kRgb, t, false, 2).apply(depth, colour, out);
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 400), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(out.at<cv::Vec3b>(300, 401), cv::Vec3b(201, 101, 51));
+  EXPECT_NE(out.at<cv::Vec3b>(300, 399), cv::Vec3b(0, 0, 0));
+  // No fill: the paper's registration, every hole black.
+  ColourRegistration(kIr, kRgb, t).apply(depth, colour, out);
+  for (int u = 398; u <= 402; ++u) EXPECT_EQ(out.at<cv::Vec3b>(300, u), cv::Vec3b(0, 0, 0)) << "u = " << u;
+  EXPECT_THROW(ColourRegistration(kIr, kRgb, t, false, -1), std::invalid_argument);
+}
+
 TEST(BackProject, RoundTripThroughProjection) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> z(0.5f, 5.0f);

@@ -22,8 +22,9 @@ struct Projected {
   double minor_px = 0;  // apparent minor axis of the marker disc, px
 };
 
-// Marker m fully visible to camera c: its centre and four rim points unoccluded and in range,
-// and the whole disc inside the image.
+// Marker m fully visible to camera c: its centre and 16 rim points unoccluded for both the IR
+// and the colour camera (the markers are found in colour; an obstacle's edge can cut a disc for
+// one camera only) and in range, and the whole disc inside the image.
 bool fully_visible(const sim::MultiKinectSimulator& s, const sim::GroundTruth& gt, int c, int m, double radius,
                    const Projected& px) {
   const Intrinsics& k = s.cameras()[c].ir;
@@ -32,12 +33,16 @@ bool fully_visible(const sim::MultiKinectSimulator& s, const sim::GroundTruth& g
   if (px.pixel.x() - r_px < 0 || px.pixel.y() - r_px < 0 || px.pixel.x() + r_px > k.width - 1 ||
       px.pixel.y() + r_px > k.height - 1)
     return false;
-  if (!s.marker_visible(gt, c, m)) return false;
-  for (int i = 0; i < 4; ++i) {
+  using View = sim::MultiKinectSimulator::View;
+  auto seen = [&](const sim::GroundTruth& g) {
+    return s.marker_visible(g, c, m, View::kIr) && s.marker_visible(g, c, m, View::kRgb);
+  };
+  if (!seen(gt)) return false;
+  for (int i = 0; i < 16; ++i) {
     sim::GroundTruth rim = gt;
-    const double a = i * M_PI / 2;
-    rim.markers[m] = gt.markers[m] + 0.9 * radius * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
-    if (!s.marker_visible(rim, c, m)) return false;
+    const double a = i * M_PI / 8;
+    rim.markers[m] = gt.markers[m] + 0.95 * radius * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+    if (!seen(rim)) return false;
   }
   return true;
 }
@@ -63,7 +68,7 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
   const double radius = cfg.robot.markers.radius;
   int eligible[2] = {0, 0}, detected[2] = {0, 0};  // [light on, light off]
   int centroid_checked = 0, within_1px = 0, front_wrong = 0, none_visible = 0, false_reports = 0;
-  double worst_px = 0;
+  double worst_px = 0, sum_px = 0;
   std::vector<sim::SimFrame> frames;
   for (std::uint64_t t = 0; t < 600; ++t) {
     simulator.render(t, frames);
@@ -103,7 +108,8 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
         const double e = (pose->markers[m].centroid - truth_px[best].pixel).norm();
         worst_px = std::max(worst_px, e);
         if (e <= 1.0) ++within_1px;
-        EXPECT_LE(e, 3.0) << "camera " << c << " tick " << t << " marker " << m;
+        sum_px += e;
+        EXPECT_LE(e, 1.0) << "camera " << c << " tick " << t << " marker " << m;
         ++centroid_checked;
       }
     }
@@ -113,17 +119,17 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
   std::cout << "eligible camera-frames (all three fully visible, minor axis >= 10 px): light on " << eligible[0]
             << ", detected " << rate_on * 100 << " %; light off " << eligible[1] << ", detected "
             << rate_off * 100 << " %\n"
-            << "centroids checked " << centroid_checked << ", within 1 px " << 100.0 * within_1px / centroid_checked << " %, worst " << worst_px << " px; front wrong "
+            << "centroids checked " << centroid_checked << ", within 1 px " << 100.0 * within_1px / centroid_checked << " %, mean " << sum_px / centroid_checked
+            << " px, worst " << worst_px << " px; front wrong "
             << front_wrong << "; camera-frames with no marker visible " << none_visible
             << ", poses reported there " << false_reports << "\n";
   ASSERT_GT(eligible[0], 500);
   ASSERT_GT(eligible[1], 100);
   EXPECT_GE(rate_on, 0.99);
   EXPECT_GE(rate_off, 0.95);
-  // Within 1 px except where IR interference (3 x 3 clusters without depth, hence without
-  // registered colour) bites into a marker seen by several cameras: with the simulator's
-  // interference off every fully visible marker is within 1 px.
-  EXPECT_GE(static_cast<double>(within_1px) / centroid_checked, 0.95);
+  // Every fully visible marker within 1 px (asserted per marker above), also where IR
+  // interference holes bite into its rim: depth.pipeline registers colour into them.
+  EXPECT_EQ(within_1px, centroid_checked);
   EXPECT_EQ(front_wrong, 0);
   EXPECT_EQ(false_reports, 0);
 }

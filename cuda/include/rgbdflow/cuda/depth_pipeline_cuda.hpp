@@ -81,6 +81,7 @@ class DepthPipelineCuda {
   depth::KalmanCoefficients coeff_;
   float R_[9]{}, T_[3]{}, fx_ = 0, fy_ = 0, cx_ = 0, cy_ = 0;
   bool identity_ = false;
+  int hole_fill_ = 0;
   // pinned host
   std::uint16_t* h_raw_ = nullptr;
   std::uint8_t* h_colour_in_ = nullptr;

@@ -38,6 +38,7 @@ struct DepthPipelineOptions {
   bool temporal_filter = true;
   TemporalFilterOptions filter;
   unsigned outputs = kOutputAll;      // DepthOutput bits
+  int colour_hole_fill = 0;           // ColourRegistration's hole fill, px along a row (0: none)
 };
 
 class DepthPipeline {
@@ -71,6 +72,7 @@ class DepthPipeline {
   RayTable rays_;
   cv::Mat depth_, xyz_, colour_;
   std::vector<float> row_depth_;  // one row, when depth output is off
+  std::vector<float> row_filled_; // one row of hole-filled depth for the registration
   std::vector<int> row_index_;    // one row of registration indices
 };
 

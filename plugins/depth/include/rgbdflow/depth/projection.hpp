@@ -8,8 +8,17 @@
 //
 // Colour registration (eqs. 10-11, with the RGB camera's own intrinsics, as meant): for each
 // depth pixel p_rgb = R p + T (ir_to_rgb), projected with the RGB intrinsics and sampled NEAREST
-// (u' = floor(x + 0.5)). Pixels without valid depth, behind the RGB camera or projecting outside
-// the colour image are black (0, 0, 0).
+// (u' = floor(x + 0.5)). Pixels behind the RGB camera or projecting outside the colour image are
+// black (0, 0, 0), and so are pixels without valid depth, except in small holes: with a hole fill
+// of r pixels, a pixel without depth is registered with the depth of the nearest valid pixel of
+// its row at most r pixels away. The depth and xyz keep their holes; only the colour is filled.
+// Why: the Kinect loses depth in small clusters (IR interference between cameras, speckle) where
+// the colour camera still sees the surface, and a marker bitten by such a hole loses part of its
+// rim, which moves its centroid by a pixel or more. A neighbour's depth differs from the missing
+// one by at most the local relief, and the colour lookup moves by f_rgb |T| |1/z - 1/z'|: 0.4 px
+// for a 0.3 m step at 3 m with the Kinect's 2.5 cm IR-RGB baseline. Row-wise, so the fused
+// single-pass pipeline keeps one row in cache, and the holes of the Kinect are no wider than a
+// few pixels along rows.
 //
 // Why colour is brought to the depth grid (and not depth to the colour grid): the markers are
 // then found on the depth grid, so each marker pixel's 3D point is simply the xyz of the same
@@ -41,18 +50,22 @@ class ColourRegistration {
  public:
   // depth_grid: the depth image's intrinsics; rgb: the colour camera's. `identity` (TUM data,
   // depth already registered) skips the projection: colour at the same pixel where depth is
-  // valid, black elsewhere; it then requires depth_grid's size to equal rgb's.
+  // valid (or filled), black elsewhere; it then requires depth_grid's size to equal rgb's.
+  // hole_fill: the largest distance along a row, in pixels, from a pixel without depth to the
+  // valid pixel whose depth registers it (0: no fill). Throws std::invalid_argument when negative.
   ColourRegistration(const Intrinsics& depth_grid, const Intrinsics& rgb,
-                     const RigidTransform& ir_to_rgb, bool identity = false);
+                     const RigidTransform& ir_to_rgb, bool identity = false, int hole_fill = 0);
 
   // depth CV_32FC1 (m), colour CV_8UC3 of the RGB intrinsics' size; out CV_8UC3 on the depth grid.
   void apply(const cv::Mat& depth, const cv::Mat& colour, cv::Mat& out) const;
 
   // Linear index v' * w_rgb + u' into the colour image for each pixel of one depth row, or -1.
-  // `row` is the depth row's index; `depth_row` its values.
-  void row_indices(int row, const float* depth_row, int* index_out) const;
+  // `row` is the depth row's index; `depth_row` its values; `scratch` a row of width() floats
+  // (the hole-filled depth; unused without a hole fill).
+  void row_indices(int row, const float* depth_row, float* scratch, int* index_out) const;
 
   bool identity() const { return identity_; }
+  int hole_fill() const { return hole_fill_; }
   int width() const { return w_; }
   int height() const { return h_; }
   int rgb_width() const { return rgb_w_; }
@@ -65,6 +78,7 @@ class ColourRegistration {
   float r_[9]{}, t_[3]{};
   float fx_ = 0, fy_ = 0, cx_ = 0, cy_ = 0;  // RGB intrinsics
   bool identity_ = false;
+  int hole_fill_ = 0;
 };
 
 }  // namespace rgbdflow::depth
