@@ -12,7 +12,7 @@
 //
 //   build-perf/bench/pipeline/rgbdflow_bench_pipeline [--ticks 200] [--repeat 3] [--long 10000]
 //                                                     [--recording DIR] [--threads T]
-// The preloaded graph runs at in_flight 4 (five_kinect.json's), 2 and 1: with a source that
+// The preloaded graph runs at in_flight 4, 2 and 1 (five_kinect.json's), each set explicitly: with a source that
 // never waits (preload) a tick's latency is about in_flight / throughput, so in_flight sets the
 // p99 latency; the cameras of one tick still run in parallel at in_flight 1.
 #include <rgbdflow/executor.hpp>
@@ -165,14 +165,14 @@ int main(int argc, char** argv) {
     std::string name, label;
     fs::path graph;
     std::vector<std::string> sets;
-    std::size_t in_flight = 0;  // 0: the graph's (five_kinect.json: 4)
+    std::size_t in_flight = 0;  // 0 would be the graph's (five_kinect.json: 1); every row sets it
   };
   const std::vector<Config> configs = {
-      {"fast, preloaded, in_flight 4", "pre/4", kGraphs / "five_kinect.json", playback},
+      {"fast, preloaded, in_flight 4", "pre/4", kGraphs / "five_kinect.json", playback, 4},
       {"fast, preloaded, in_flight 2", "pre/2", kGraphs / "five_kinect.json", playback, 2},
-      {"fast, simulator, in_flight 4", "sim/4", kGraphs / "five_kinect.json", {}},
+      {"fast, simulator, in_flight 4", "sim/4", kGraphs / "five_kinect.json", {}, 4},
       {"fast, preloaded, in_flight 1", "pre/1", kGraphs / "five_kinect.json", playback, 1},
-      {"baseline, preloaded, in_fl. 4", "base/4", kGraphs / "five_kinect_baseline.json", playback},
+      {"baseline, preloaded, in_fl. 4", "base/4", kGraphs / "five_kinect_baseline.json", playback, 4},
   };
   const std::size_t base = configs.size() - 1;
   // One discarded warm-up run, so no measured run pays the process's one-off costs (first touch
@@ -238,7 +238,7 @@ int main(int argc, char** argv) {
     // RSS sampled from the progress callback (every 250 ms, while the graph runs) at the first
     // callback past each 1,000 ticks.
     std::vector<std::pair<std::uint64_t, double>> rss;
-    const Sample s = run_graph(reg, kGraphs / "five_kinect.json", {}, long_ticks, work / "long", 0, [&](std::uint64_t done) {
+    const Sample s = run_graph(reg, kGraphs / "five_kinect.json", {}, long_ticks, work / "long", 4, [&](std::uint64_t done) {
       if (done >= 1000 * (rss.size() + 1)) rss.emplace_back(done, rss_mib());
     });
     std::printf("\nmemory over %llu ticks (simulator source, in_flight 4): %.1f ticks/s, peak %.1f MiB; RSS (MiB) at tick:",
