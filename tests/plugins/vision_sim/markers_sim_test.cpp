@@ -66,7 +66,8 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
     detect.push_back(std::make_unique<StageRunner>("markers.detect", nlohmann::json::object(), rig, c));
   }
   const double radius = cfg.robot.markers.radius;
-  int eligible[2] = {0, 0}, detected[2] = {0, 0};  // [light on, light off]
+  int eligible[2] = {0, 0}, detected[2] = {0, 0};  // [light on, light off], all fully visible
+  int seen_all[2] = {0, 0}, detected_seen[2] = {0, 0};  // all three centres visible
   int centroid_checked = 0, within_1px = 0, front_wrong = 0, none_visible = 0, false_reports = 0;
   double worst_px = 0, sum_px = 0;
   std::vector<sim::SimFrame> frames;
@@ -90,6 +91,9 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
         continue;
       }
       if (visible < 3 || smallest < 10.0) continue;
+      // The detection criterion: all three centres visible at 10 px or more.
+      ++seen_all[light ? 0 : 1];
+      if (pose->valid) ++detected_seen[light ? 0 : 1];
       bool full = true;
       for (int m = 0; m < 3; ++m) full = full && fully_visible(simulator, gt, c, m, radius, truth_px[m]);
       if (!full) continue;
@@ -114,17 +118,24 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
       }
     }
   }
-  const double rate_on = static_cast<double>(detected[0]) / eligible[0];
-  const double rate_off = static_cast<double>(detected[1]) / eligible[1];
-  std::cout << "eligible camera-frames (all three fully visible, minor axis >= 10 px): light on " << eligible[0]
-            << ", detected " << rate_on * 100 << " %; light off " << eligible[1] << ", detected "
+  const double rate_on = static_cast<double>(detected_seen[0]) / seen_all[0];
+  const double rate_off = static_cast<double>(detected_seen[1]) / seen_all[1];
+  std::cout << "camera-frames with all three centres visible, minor axis >= 10 px: light on " << seen_all[0]
+            << ", detected " << rate_on * 100 << " %; light off " << seen_all[1] << ", detected "
             << rate_off * 100 << " %\n"
+            << "of them with all three fully visible: light on " << eligible[0] << ", detected "
+            << 100.0 * detected[0] / eligible[0] << " %; light off " << eligible[1] << ", detected "
+            << 100.0 * detected[1] / eligible[1] << " %\n"
             << "centroids checked " << centroid_checked << ", within 1 px " << 100.0 * within_1px / centroid_checked << " %, mean " << sum_px / centroid_checked
             << " px, worst " << worst_px << " px; front wrong "
             << front_wrong << "; camera-frames with no marker visible " << none_visible
             << ", poses reported there " << false_reports << "\n";
+  ASSERT_GT(seen_all[0], 500);
+  ASSERT_GT(seen_all[1], 100);
   ASSERT_GT(eligible[0], 500);
   ASSERT_GT(eligible[1], 100);
+  // Detected on at least 99% of the camera-frames where all three are visible at 10 px or more,
+  // at least 95% with the room light off.
   EXPECT_GE(rate_on, 0.99);
   EXPECT_GE(rate_off, 0.95);
   // Every fully visible marker within 1 px (asserted per marker above), also where IR
