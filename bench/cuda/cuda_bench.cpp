@@ -67,8 +67,14 @@ Frames make_frames() {
 
 markers::MarkerDetectorOptions detector_options() {  // markers.detect's defaults
   markers::MarkerDetectorOptions o;
-  o.filter.close_size = 5;
+  o.filter.close_size = 3;
   o.filter.hull_centroid = true;
+  return o;
+}
+
+depth::DepthPipelineOptions depth_options() {  // depth.pipeline's defaults
+  depth::DepthPipelineOptions o;
+  o.colour_hole_fill = 3;
   return o;
 }
 
@@ -102,7 +108,7 @@ void gpu_rows(const Frames& f, double seconds) {
     std::vector<std::unique_ptr<cuda::MarkerMaskCuda>> mask;
     std::vector<std::unique_ptr<cuda::MaskMarkerDetector>> det;
     for (int i = 0; i < n; ++i) {
-      depth.push_back(std::make_unique<cuda::DepthPipelineCuda>(f.cameras[i % f.cameras.size()]));
+      depth.push_back(std::make_unique<cuda::DepthPipelineCuda>(f.cameras[i % f.cameras.size()], depth_options()));
       mask.push_back(std::make_unique<cuda::MarkerMaskCuda>(640, 480, mask_options, depth.back()->stream()));
       det.push_back(std::make_unique<cuda::MaskMarkerDetector>(options));
     }
@@ -142,7 +148,7 @@ void gpu_rows(const Frames& f, double seconds) {
 void cpu_rows(const Frames& f, double seconds) {
   const auto options = detector_options();
   {
-    depth::DepthPipeline p(f.cameras[0]);
+    depth::DepthPipeline p(f.cameras[0], depth_options());
     markers::MarkerDetector d(options);
     int poses = 0;
     const double r = rate(seconds, [&](std::size_t round) {
@@ -156,7 +162,7 @@ void cpu_rows(const Frames& f, double seconds) {
   std::vector<std::unique_ptr<depth::DepthPipeline>> p;
   std::vector<std::unique_ptr<markers::MarkerDetector>> d;
   for (int i = 0; i < threads; ++i) {
-    p.push_back(std::make_unique<depth::DepthPipeline>(f.cameras[i % f.cameras.size()]));
+    p.push_back(std::make_unique<depth::DepthPipeline>(f.cameras[i % f.cameras.size()], depth_options()));
     d.push_back(std::make_unique<markers::MarkerDetector>(options));
   }
   std::vector<int> valid(threads, 0);

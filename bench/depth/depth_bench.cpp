@@ -121,7 +121,9 @@ void BM_FusedPipelineTum(benchmark::State& st) {
   cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
   cam.depth_registered = true;
   cam.depth_scale = 5000.0;
-  DepthPipeline p(cam);
+  DepthPipelineOptions o;
+  o.colour_hole_fill = 3;  // depth.pipeline's default
+  DepthPipeline p(cam, o);
   cv::Mat raw = raw_frame(1);
   raw *= 8;  // 16-bit fixed-point depth
   const cv::Mat colour = colour_frame();

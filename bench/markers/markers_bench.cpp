@@ -85,7 +85,9 @@ struct SimLabFrame {
     rgbdflow::capture::sim::MultiKinectSimulator sim(cfg, cams);
     std::vector<rgbdflow::capture::sim::SimFrame> out;
     sim.render(30, out);
-    rgbdflow::depth::DepthPipeline pipe(cams[0]);
+    rgbdflow::depth::DepthPipelineOptions options;  // depth.pipeline's defaults
+    options.colour_hole_fill = 3;
+    rgbdflow::depth::DepthPipeline pipe(cams[0], options);
     pipe.process(out[0].raw_disparity, out[0].bgr);
     colour = pipe.colour().clone();
     xyz = pipe.xyz().clone();

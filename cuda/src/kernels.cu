@@ -50,7 +50,7 @@ __global__ void registration_kernel(DepthKernelArgs a) {
   const int u = i % a.w, v = i / a.w;
   const float* row = a.depth_out + (i - u);
   float z = row[u];
-  for (int k = 1; k <= a.hole_fill && !(z > 0.0f); ++k) {  // hole_fill_row
+  for (int k = 1; k <= a.hole_fill && k < a.w && !(z > 0.0f); ++k) {  // hole_fill_row
     if (u - k >= 0 && row[u - k] > 0.0f)
       z = row[u - k];
     else if (u + k < a.w && row[u + k] > 0.0f)

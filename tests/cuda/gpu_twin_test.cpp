@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <random>
 #include <vector>
 
 namespace rgbdflow::cuda {
@@ -99,6 +100,42 @@ TEST_F(GpuTwin, DepthPipelineEqualsCpuWithTheColourHoleFill) {
     depth::DepthPipelineOptions o;
     o.colour_hole_fill = fill;
     expect_depth_twins(o);
+  }
+}
+
+// TUM-style registered fixed-point depth (identity registration) with random holes, and radii
+// up to far beyond the row's width.
+TEST_F(GpuTwin, TumDepthWithTheColourHoleFillEqualsCpu) {
+  CameraSpec cam;
+  cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
+  cam.depth_registered = true;
+  cam.depth_scale = 5000.0;
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<int> level(0, 30000), hole(0, 9);
+  std::vector<cv::Mat> raws;
+  for (int k = 0; k < 3; ++k) {
+    cv::Mat raw(480, 640, CV_16UC1);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u)
+        raw.at<std::uint16_t>(v, u) = v == 100 || hole(rng) == 0 ? 0 : static_cast<std::uint16_t>(level(rng));
+    raws.push_back(raw);
+  }
+  cv::Mat colour(480, 640, CV_8UC3);
+  cv::randu(colour, 0, 256);
+  for (const int fill : {0, 2, 5000}) {
+    SCOPED_TRACE("hole fill " + std::to_string(fill));
+    depth::DepthPipelineOptions o;
+    o.colour_hole_fill = fill;
+    depth::DepthPipeline cpu(cam, o);
+    DepthPipelineCuda gpu(cam, o);
+    for (const cv::Mat& raw : raws) {
+      cpu.process(raw, colour);
+      gpu.submit(raw, colour);
+      gpu.wait();
+      EXPECT_EQ(max_abs_diff(cpu.depth(), gpu.depth()), 0.0);
+      EXPECT_EQ(max_abs_diff(cpu.colour(), gpu.colour()), 0.0);
+    }
+    EXPECT_GT(cv::countNonZero(gpu.colour().reshape(1)), 100000);
   }
 }
 
@@ -186,12 +223,14 @@ TEST_F(GpuTwin, MarkerMaskFromTheDepthPipelinesDeviceColourNeedsNoRoundTrip) {
 TEST_F(GpuTwin, DetectionFromTheGpuMaskEqualsTheCpuDetector) {
   const SimFrames& s = sim_frames();
   markers::MarkerDetectorOptions o;  // as markers.detect's defaults
-  o.filter.close_size = 5;
+  o.filter.close_size = 3;
   o.filter.hull_centroid = true;
+  depth::DepthPipelineOptions d;  // as depth.pipeline's defaults
+  d.colour_hole_fill = 3;
   int poses = 0;
   for (std::size_t c = 0; c < s.cameras.size(); ++c) {
-    depth::DepthPipeline cpu(s.cameras[c]);
-    DepthPipelineCuda gpu(s.cameras[c]);
+    depth::DepthPipeline cpu(s.cameras[c], d);
+    DepthPipelineCuda gpu(s.cameras[c], d);
     markers::MarkerDetector cpu_det(o);
     MaskMarkerDetector gpu_det(o);
     MarkerMaskCuda mask(640, 480, {{}, o.filter.kernel_size, o.filter.close_size});

@@ -10,7 +10,8 @@
 //     values differ by float rounding (about 1e-7 relative), so a value exactly at min_depth or
 //     max_depth may fall on the other side of the bound;
 //   - colour is sampled bilinearly (LINEAR) instead of NEAREST, so marker edges blend with
-//     their neighbours; pixels without depth are black in both;
+//     their neighbours; pixels without depth are black here, while depth.pipeline registers
+//     colour into those within colour_hole_fill (3) px of valid depth along the row;
 //   - only Kinect raw disparity on the IR grid is supported (no TUM fixed-point depth).
 // Inputs:  frame  RgbdFrame   Kinect raw disparity on the IR grid and colour
 // Outputs: depth  DepthFrame  depth (m, 0 = invalid), xyz, bgr on the depth grid (valid = false

@@ -1,8 +1,9 @@
 // depth.project: back-projection of depth to camera-frame points and colour registration onto
 // the depth grid (paper eqs. 7-11, with the RGB camera's own intrinsics; projection.hpp). The
 // depth grid is the IR camera's for Kinect raw data and the colour camera's for registered depth
-// (TUM), where registration is the identity. Nearest-pixel colour; black where depth is invalid
-// or the point projects outside the colour image.
+// (TUM), where registration is the identity. Nearest-pixel colour; black where the point
+// projects outside the colour image, and where depth is invalid beyond colour_hole_fill pixels
+// of valid depth along the row.
 // Inputs:  depth  DepthFrame  depth, m (0 = none)
 //          frame  RgbdFrame   (optional) the camera frame whose colour is registered
 // Outputs: depth  DepthFrame  depth (shared, not copied), xyz, bgr (empty without `frame` or

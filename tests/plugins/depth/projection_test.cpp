@@ -111,6 +111,32 @@ TEST(ColourRegistration, HoleFillRegistersHolesWithTheNearestValidDepthOfTheRow)
   EXPECT_THROW(ColourRegistration(kIr, kRgb, t, false, -1), std::invalid_argument);
 }
 
+// The nearest valid pixel, not the left one when both are in reach: row 200 has 2 m up to
+// u = 397 and 3 m from u = 402; u = 400 is 3 px from the left and 2 px from the right, so with
+// r = 3 it takes 3 m: p = (80 * 3 / 500, -40 * 3 / 500, 3) = (0.48, -0.24, 3),
+// p' = (0.505, -0.25, 3.05), u' = 520 * 0.505 / 3.05 + 330 = 416.10 -> 416,
+// v' = 510 * -0.25 / 3.05 + 250 = 208.20 -> 208. With 2 m it would sample (418, 208):
+// p' = (0.345, -0.17, 2.05), u' = 417.51 -> 418, v' = 207.71 -> 208.
+TEST(ColourRegistration, HoleFillTakesTheNearerSide) {
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(0));
+  for (int u = 300; u <= 397; ++u) depth.at<float>(200, u) = 2.0f;
+  for (int u = 402; u <= 500; ++u) depth.at<float>(200, u) = 3.0f;
+  cv::Mat colour(480, 640, CV_8UC3, cv::Scalar(10, 20, 30));
+  colour.at<cv::Vec3b>(208, 416) = cv::Vec3b(7, 8, 9);
+  colour.at<cv::Vec3b>(208, 418) = cv::Vec3b(70, 80, 90);
+  RigidTransform t;
+  t.T = {0.025, -0.01, 0.05};
+  cv::Mat out;
+  ColourRegistration(kIr, kRgb, t, false, 3).apply(depth, colour, out);
+  EXPECT_EQ(out.at<cv::Vec3b>(200, 400), cv::Vec3b(7, 8, 9));
+  // A radius far beyond the row: every pixel of a row with some depth is filled (u = 0 with 2 m
+  // lands on u' = 11.6, u = 560 with 3 m on 579.8), an empty row stays black.
+  ColourRegistration(kIr, kRgb, t, false, 100000).apply(depth, colour, out);
+  EXPECT_EQ(out.at<cv::Vec3b>(200, 0), cv::Vec3b(10, 20, 30));
+  EXPECT_EQ(out.at<cv::Vec3b>(200, 560), cv::Vec3b(10, 20, 30));
+  EXPECT_EQ(out.at<cv::Vec3b>(199, 320), cv::Vec3b(0, 0, 0));
+}
+
 TEST(BackProject, RoundTripThroughProjection) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> z(0.5f, 5.0f);

@@ -1,9 +1,11 @@
 // rgbdflow/cuda/depth_pipeline_cuda.hpp: depth::DepthPipeline on the GPU (same inputs, same
 // results bit for bit: tests/cuda/gpu_twin_test.cpp).
 //
-// One pass per pixel: raw level -> LUT (the host's DepthLut table, uploaded once) -> per-pixel
-// Kalman (state z, P resident on the GPU, the same KalmanCoefficients) -> back-projection (the
-// same RayTable) -> registration index -> gather of the colour. Kernels compile with
+// Two kernels per frame on the pipeline's stream. The first, one thread per pixel: raw level ->
+// LUT (the host's DepthLut table, uploaded once) -> per-pixel Kalman (state z, P resident on the
+// GPU, the same KalmanCoefficients) -> depth and back-projection (the same RayTable). The second
+// (with colour): the colour hole fill from the finished depth of the row's neighbours ->
+// registration index -> gather of the colour. Kernels compile with
 // --fmad=false and IEEE division, so each float expression rounds as on the CPU.
 //
 // Each instance owns one cudaStream_t (one per camera) and pinned host buffers for the upload of
@@ -42,7 +44,7 @@ class DepthPipelineCuda {
   // (cudaHostRegister'ed) memory makes the download asynchronous.
   void submit_into(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth_out, cv::Mat& xyz_out,
                    cv::Mat& colour_out);
-  // Queues the kernel on frames already uploaded to device_raw()/device_colour_in() (benchmarks,
+  // Queues the kernels on frames already uploaded to device_raw()/device_colour_in() (benchmarks,
   // GPU producers) with no download; the results stay in device memory.
   void submit_device_only();
   void wait();
