@@ -73,10 +73,20 @@ void BM_MarkerDetectorWindow(benchmark::State& st) {
 BENCHMARK(BM_MarkerDetectorWindow)->Unit(benchmark::kMillisecond);
 
 #ifdef RGBDFLOW_BENCH_SIM_LAB
-// The simulated lab as the graph sees it: camera k0's frame at tick 30 after depth.pipeline
-// (colour registered on the depth grid, xyz), the case of markers.detect in five_kinect.json.
+// markers.detect's defaults.
+MarkerDetectorOptions stage_options() {
+  MarkerDetectorOptions o;
+  o.filter.close_size = 3;
+  o.filter.hull_centroid = true;
+  return o;
+}
+
+// The simulated lab as the graph sees it: camera k0's frame after depth.pipeline (its defaults:
+// colour registered on the depth grid with the hole fill, xyz), the case of markers.detect in
+// five_kinect.json: the first tick from 30 on where the detector finds all three markers.
 struct SimLabFrame {
   cv::Mat colour, xyz;
+  std::uint64_t tick = 0;
   SimLabFrame() {
     cv::setNumThreads(1);
     const auto cams = rgbdflow::capture::sim::default_lab_cameras();
@@ -84,11 +94,16 @@ struct SimLabFrame {
     cfg.parallel = false;
     rgbdflow::capture::sim::MultiKinectSimulator sim(cfg, cams);
     std::vector<rgbdflow::capture::sim::SimFrame> out;
-    sim.render(30, out);
     rgbdflow::depth::DepthPipelineOptions options;  // depth.pipeline's defaults
     options.colour_hole_fill = 3;
+    options.temporal_filter = false;  // one frame on its own
     rgbdflow::depth::DepthPipeline pipe(cams[0], options);
-    pipe.process(out[0].raw_disparity, out[0].bgr);
+    MarkerDetector det(stage_options());
+    for (tick = 30; tick < 900; ++tick) {
+      sim.render(tick, out);
+      pipe.process(out[0].raw_disparity, out[0].bgr);
+      if (det.detect(pipe.colour(), pipe.xyz()).pose.valid) break;
+    }
     colour = pipe.colour().clone();
     xyz = pipe.xyz().clone();
   }
@@ -122,10 +137,11 @@ void BM_SimLabThresholdPlainOpenCv(benchmark::State& st) {
 BENCHMARK(BM_SimLabThresholdPlainOpenCv)->Unit(benchmark::kMillisecond);
 
 void BM_SimLabMarkerDetectorFullFrame(benchmark::State& st) {
-  MarkerDetector det;
+  MarkerDetector det(stage_options());
   const auto& f = sim_frame();
   for (auto _ : st) benchmark::DoNotOptimize(det.detect(f.colour, f.xyz).pose.valid);
   st.counters["valid"] = det.detect(f.colour, f.xyz).pose.valid;
+  st.counters["tick"] = static_cast<double>(f.tick);
 }
 BENCHMARK(BM_SimLabMarkerDetectorFullFrame)->Unit(benchmark::kMillisecond);
 #endif

@@ -39,13 +39,14 @@ struct BlobFilter {
   double min_fill = 0.35;     // area / (box width * box height); a disc has 0.785
   double max_aspect = 3.0;    // max(w, h) / min(w, h) of the box
   // (Added last so positional initialisers of the fields above keep their meaning.)
-  // Closing kernel applied after the opening (square, pixels; 0 or 1 = off). It fills the holes
-  // that pixels without depth leave in a blob (they register as black: IR interference drops
-  // 3 x 3 clusters), which otherwise shift the centroid by 1-8 px or split small markers.
+  // Closing kernel applied after the opening (square, pixels; 0 or 1 = off). It fills pinholes
+  // of colour noise and, where the colour registration has no hole fill, the holes that pixels
+  // without depth leave in a blob (they register as black: IR interference drops 3 x 3
+  // clusters). markers.detect uses 3 behind depth.pipeline's hole fill.
   int close_size = 0;
   // Centroid of the blob's convex hull (polygon moments) instead of the mask's moments. Holes
-  // that pixels without depth bite into a small marker's rim (IR interference) pull the mask
-  // centroid by up to 2-3 px; the hull bridges them. A convex marker's hull is its outline, so
+  // bitten into a small marker's rim (pixels without colour, noise) pull the mask centroid by up
+  // to 2-3 px; the hull bridges them. A convex marker's hull is its outline, so
   // the centroid of an intact blob barely changes (the hull through pixel centres is half a
   // pixel smaller all round, symmetrically).
   bool hull_centroid = false;
