@@ -321,4 +321,20 @@ TEST_F(E2E, AblateWritesThePapersTables) {
                    acc["results"]["fused"]["rms_overall"].get<double>());
 }
 
+// graphs/ablation/perception.json: every variant runs; without the depth correction the
+// drifty sensor k4 (0.19 m raw bias over its range, ALGORITHMS.md) is far worse than with it.
+TEST_F(E2E, PerceptionAblationRunsEveryVariant) {
+  const Result r = rgbdflow("ablate graphs/ablation/perception.json --frames 120 --out '" + out_.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json j = json::parse(read_file(out_ / "tables.json"));
+  ASSERT_EQ(j["tables"].size(), 2u);
+  ASSERT_EQ(j["tables"][0]["rows"].size(), 5u);
+  ASSERT_EQ(j["tables"][1]["rows"].size(), 5u);
+  for (const auto& row : j["tables"][0]["rows"]) EXPECT_EQ(row["values"].size(), 5u) << row["name"];
+  const auto& full = j["tables"][0]["rows"][0];
+  const auto& uncorrected = j["tables"][0]["rows"][4];
+  ASSERT_EQ(uncorrected["name"], "no depth correction");
+  EXPECT_GT(uncorrected["values"]["k4"].get<double>(), 3.0 * full["values"]["k4"].get<double>());
+}
+
 }  // namespace
