@@ -51,22 +51,17 @@ DepthPipelineCuda::DepthPipelineCuda(const CameraSpec& camera, const depth::Dept
   // The host objects give the tables and checks of the CPU pipeline (same values by construction).
   const depth::DepthLut lut = depth::DepthLut::for_camera(camera, options.lut);
   const depth::RayTable rays(grid_);
-  if (camera.depth_registered && (grid_.width != rgb_w_ || grid_.height != rgb_h_))
-    throw std::invalid_argument("colour registration: registered depth must have the colour size");
+  const depth::ColourRegistration registration(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered,
+                                               options.colour_hole_fill);
   if (options.temporal_filter) coeff_ = depth::KalmanCoefficients::from(options.filter);
-  identity_ = camera.depth_registered;
-  if (options.colour_hole_fill < 0)
-    throw std::invalid_argument("colour registration: hole fill must be >= 0 pixels, got " +
-                                std::to_string(options.colour_hole_fill));
-  hole_fill_ = options.colour_hole_fill;
-  for (int i = 0; i < 3; ++i) {
-    T_[i] = static_cast<float>(camera.ir_to_rgb.T[i]);
-    for (int j = 0; j < 3; ++j) R_[3 * i + j] = static_cast<float>(camera.ir_to_rgb.R(i, j));
-  }
-  fx_ = static_cast<float>(camera.rgb.fx);
-  fy_ = static_cast<float>(camera.rgb.fy);
-  cx_ = static_cast<float>(camera.rgb.cx);
-  cy_ = static_cast<float>(camera.rgb.cy);
+  identity_ = registration.identity();
+  hole_fill_ = registration.hole_fill();
+  std::memcpy(R_, registration.rotation(), sizeof R_);
+  std::memcpy(T_, registration.translation(), sizeof T_);
+  fx_ = registration.rgb_fx();
+  fy_ = registration.rgb_fy();
+  cx_ = registration.rgb_cx();
+  cy_ = registration.rgb_cy();
 
   const std::size_t n = static_cast<std::size_t>(grid_.width) * grid_.height;
   const std::size_t n_rgb = static_cast<std::size_t>(rgb_w_) * rgb_h_;

@@ -2,6 +2,8 @@
 // parameter schemas (runs everywhere), the no-device error (runs where there is no GPU), and
 // on a GPU the chains depth.pipeline -> markers.detect and depth.pipeline_cuda ->
 // markers.detect_cuda on simulated frames, search window included.
+#include "../plugins/vision_sim/stage_runner.hpp"
+
 #include <rgbdflow/capture/sim/lab_layout.hpp>
 #include <rgbdflow/capture/sim/simulator.hpp>
 #include <rgbdflow/cuda/device.hpp>
@@ -34,55 +36,12 @@ Registry& registry() {
   return *r;
 }
 
-std::shared_ptr<const Rig> lab_rig() {
-  auto rig = std::make_shared<Rig>();
-  rig->name = "lab5";
-  rig->cameras = capture::sim::default_lab_cameras();
-  return rig;
+std::shared_ptr<const Rig> lab_rig() { return testing::make_rig(capture::sim::default_lab_cameras()); }
+
+// One stage run by hand from this test's registry (the CPU and the GPU plugins).
+std::unique_ptr<testing::StageRunner> runner(const std::string& stage, std::shared_ptr<const Rig> rig, int camera) {
+  return std::make_unique<testing::StageRunner>(stage, nlohmann::json::object(), std::move(rig), camera, registry());
 }
-
-// One stage run by hand on single (not per-camera) ports.
-class Runner {
- public:
-  Runner(const std::string& stage, std::shared_ptr<const Rig> rig, int camera, const nlohmann::json& params = {}) {
-    const auto* e = registry().find(stage);
-    if (e == nullptr) throw std::runtime_error("no stage " + stage);
-    info_ = e->info;
-    stage_ = registry().create(stage);
-    nlohmann::json p = info_.default_params();
-    if (params.is_object()) p.merge_patch(params);
-    StageContext ctx;
-    ctx.node_id = stage + "_test";
-    ctx.rig = std::move(rig);
-    ctx.camera = camera;
-    ctx.output_dir = std::filesystem::temp_directory_path();
-    stage_->configure(p, ctx);
-    for (std::size_t i = 0; i < info_.inputs.size(); ++i) {
-      layout_.input_offset.push_back(i);
-      layout_.input_per_camera.push_back(false);
-    }
-    for (std::size_t i = 0; i < info_.outputs.size(); ++i) {
-      layout_.output_offset.push_back(i);
-      layout_.output_per_camera.push_back(false);
-    }
-    layout_.input_slots = info_.inputs.size();
-    layout_.output_slots = info_.outputs.size();
-    layout_.node_camera = camera;
-  }
-  ~Runner() { stage_->finish(); }
-  template <typename T>
-  std::shared_ptr<const T> run(std::uint64_t tick, MessagePtr input) {
-    std::vector<MessagePtr> in{std::move(input)}, out(info_.outputs.size());
-    StageIO io(&layout_, tick, 1, &in, &out);
-    stage_->process(io);
-    return std::static_pointer_cast<const T>(out.at(0));
-  }
-
- private:
-  StageInfo info_{"", ""};
-  std::shared_ptr<Stage> stage_;
-  StageIO::Layout layout_;
-};
 
 void expect_same_ports(const std::vector<PortSpec>& a, const std::vector<PortSpec>& b) {
   ASSERT_EQ(a.size(), b.size());
@@ -116,7 +75,7 @@ TEST(NoDevice, ConfigureNamesTheCpuTwin) {
   for (const auto& [gpu, cpu] : {std::pair<std::string, std::string>{"depth.pipeline_cuda", "depth.pipeline"},
                                  {"markers.detect_cuda", "markers.detect"}}) {
     try {
-      Runner r(gpu, lab_rig(), 0);
+      const auto r = runner(gpu, lab_rig(), 0);
       ADD_FAILURE() << gpu << " configured without a device";
     } catch (const std::runtime_error& e) {
       EXPECT_EQ(std::string(e.what()), gpu + ": no CUDA device (cudaGetDeviceCount: " + error + "); use " + cpu);
@@ -132,12 +91,12 @@ TEST(GpuStages, ChainsEqualTheCpuChainsOnSimulatedFrames) {
   config.parallel = false;
   capture::sim::MultiKinectSimulator sim(config, rig->cameras);
   const int n = static_cast<int>(rig->cameras.size());
-  std::vector<std::unique_ptr<Runner>> cpu_depth, gpu_depth, cpu_markers, gpu_markers;
+  std::vector<std::unique_ptr<testing::StageRunner>> cpu_depth, gpu_depth, cpu_markers, gpu_markers;
   for (int c = 0; c < n; ++c) {
-    cpu_depth.push_back(std::make_unique<Runner>("depth.pipeline", rig, c));
-    gpu_depth.push_back(std::make_unique<Runner>("depth.pipeline_cuda", rig, c));
-    cpu_markers.push_back(std::make_unique<Runner>("markers.detect", rig, c));
-    gpu_markers.push_back(std::make_unique<Runner>("markers.detect_cuda", rig, c));
+    cpu_depth.push_back(runner("depth.pipeline", rig, c));
+    gpu_depth.push_back(runner("depth.pipeline_cuda", rig, c));
+    cpu_markers.push_back(runner("markers.detect", rig, c));
+    gpu_markers.push_back(runner("markers.detect_cuda", rig, c));
   }
   std::vector<capture::sim::SimFrame> frames;
   int poses = 0;
@@ -148,8 +107,8 @@ TEST(GpuStages, ChainsEqualTheCpuChainsOnSimulatedFrames) {
       f->delivered = frames[c].delivered;
       f->depth = frames[c].raw_disparity.clone();
       f->bgr = frames[c].bgr.clone();
-      const auto da = cpu_depth[c]->run<DepthFrame>(tick, f);
-      const auto db = gpu_depth[c]->run<DepthFrame>(tick, f);
+      const auto da = cpu_depth[c]->run<DepthFrame>(tick, {f});
+      const auto db = gpu_depth[c]->run<DepthFrame>(tick, {f});
       SCOPED_TRACE("camera " + std::to_string(c) + " tick " + std::to_string(tick));
       ASSERT_EQ(da->valid, db->valid);
       if (da->valid) {
@@ -157,8 +116,8 @@ TEST(GpuStages, ChainsEqualTheCpuChainsOnSimulatedFrames) {
         EXPECT_LE(cv::norm(da->xyz, db->xyz, cv::NORM_INF), 1e-6);
         EXPECT_EQ(cv::norm(da->bgr, db->bgr, cv::NORM_INF), 0.0);
       }
-      const auto pa = cpu_markers[c]->run<PoseMeasurement>(tick, da);
-      const auto pb = gpu_markers[c]->run<PoseMeasurement>(tick, db);
+      const auto pa = cpu_markers[c]->run<PoseMeasurement>(tick, {da});
+      const auto pb = gpu_markers[c]->run<PoseMeasurement>(tick, {db});
       ASSERT_EQ(pa->valid, pb->valid);
       if (!pa->valid) continue;
       ++poses;

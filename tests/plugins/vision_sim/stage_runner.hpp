@@ -1,6 +1,6 @@
 // Runs one stage by hand (no graph): the stage made from its built plugin library, configured
 // with inline JSON parameters over its defaults, fed one message per input port per tick.
-// Shared by the depth, markers and vision_sim stage tests.
+// Shared by the depth, markers, baseline, vision_sim and cuda stage tests.
 #pragma once
 
 #include <rgbdflow/messages.hpp>
@@ -37,14 +37,16 @@ inline std::shared_ptr<const Rig> make_rig(std::vector<CameraSpec> cameras) {
   return rig;
 }
 
+// Single (not per-camera) ports only. `registry`: where the stage is found (default: the vision
+// plugins; the cuda tests pass theirs).
 class StageRunner {
  public:
   StageRunner(const std::string& stage, const nlohmann::json& params, std::shared_ptr<const Rig> rig,
-              int camera = 0) {
-    const auto* entry = vision_registry().find(stage);
+              int camera = 0, Registry& registry = vision_registry()) {
+    const auto* entry = registry.find(stage);
     if (entry == nullptr) throw std::runtime_error("no stage " + stage);
     info_ = entry->info;
-    stage_ = vision_registry().create(stage);
+    stage_ = registry.create(stage);
     nlohmann::json p = info_.default_params();
     if (params.is_object()) p.merge_patch(params);
     StageContext ctx;

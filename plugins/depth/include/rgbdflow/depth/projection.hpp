@@ -66,6 +66,14 @@ class ColourRegistration {
 
   bool identity() const { return identity_; }
   int hole_fill() const { return hole_fill_; }
+  // The float parameters of the per-pixel projection (the GPU twin uploads the same ones):
+  // row-major R and T of ir_to_rgb, the RGB intrinsics.
+  const float* rotation() const { return r_; }
+  const float* translation() const { return t_; }
+  float rgb_fx() const { return fx_; }
+  float rgb_fy() const { return fy_; }
+  float rgb_cx() const { return cx_; }
+  float rgb_cy() const { return cy_; }
   int width() const { return w_; }
   int height() const { return h_; }
   int rgb_width() const { return rgb_w_; }
