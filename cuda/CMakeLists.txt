@@ -27,6 +27,8 @@ set_target_properties(rgbdflow_cuda PROPERTIES
   POSITION_INDEPENDENT_CODE ON)
 target_compile_options(rgbdflow_cuda PRIVATE
   $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -prec-div=true -prec-sqrt=true -ftz=false>)
+# pixel_kernels.hpp: the per-pixel formulas the CPU depth rows use, compiled here for the device.
+target_include_directories(rgbdflow_cuda PRIVATE ${PROJECT_SOURCE_DIR}/plugins/depth/src)
 
 if(TARGET rgbdflow_core)
   rgbdflow_add_plugin(rgbdflow-cuda

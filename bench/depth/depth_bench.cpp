@@ -122,7 +122,7 @@ void BM_FusedPipelineTum(benchmark::State& st) {
   cam.depth_registered = true;
   cam.depth_scale = 5000.0;
   DepthPipelineOptions o;
-  o.colour_hole_fill = 3;  // depth.pipeline's default
+  o.colour_hole_fill = static_cast<int>(st.range(0));
   DepthPipeline p(cam, o);
   cv::Mat raw = raw_frame(1);
   raw *= 8;  // 16-bit fixed-point depth
@@ -132,7 +132,8 @@ void BM_FusedPipelineTum(benchmark::State& st) {
     benchmark::DoNotOptimize(p.colour().data);
   }
 }
-BENCHMARK(BM_FusedPipelineTum)->Unit(benchmark::kMillisecond);
+// hole_fill 3 is depth.pipeline's default.
+BENCHMARK(BM_FusedPipelineTum)->Arg(3)->Arg(0)->ArgName("hole_fill")->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

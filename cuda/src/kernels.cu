@@ -3,6 +3,8 @@
 // (-std=c++20: no contraction), giving bit-identical depth, xyz and registration indices.
 #include "kernels.hpp"
 
+#include "pixel_kernels.hpp"  // plugins/depth/src: the per-pixel formulas of the CPU rows
+
 namespace rgbdflow::cuda::detail {
 namespace {
 
@@ -15,22 +17,13 @@ __global__ void depth_kernel(DepthKernelArgs a) {
   // LUT (depth_lut.hpp): table[min(raw, last)].
   const std::uint32_t raw = a.raw[i];
   float z = a.lut[raw < a.lut_last ? raw : a.lut_last];
-  // Temporal Kalman (temporal_filter.hpp, eqs. 2-6): the same float expressions as kalman_row.
+  // Temporal Kalman (temporal_filter.hpp, eqs. 2-6): kalman_row's per-pixel function.
   if (a.z_state != nullptr) {
-    const float m = z;
-    const float zs = a.z_state[i];
-    const float m2 = m * m;
-    const float r = a.r_coeff * (m2 * m2);
-    const float pp = a.p_state[i] + (a.q_abs + a.q_rel * r);
-    const float nu = m - zs;
-    const float s = pp + r;
-    const bool keep = (m > 0.0f) & (zs > 0.0f) & (nu * nu <= a.gate2 * s);
-    const float k = pp / (s + 1e-30f);
-    const float z_new = keep ? zs + k * nu : m;
-    const float p_new = keep ? (1.0f - k) * pp : r;
-    a.z_state[i] = z_new;
-    a.p_state[i] = p_new;
-    z = z_new;
+    float zs = a.z_state[i], ps = a.p_state[i];
+    depth::detail::kalman_pixel(z, zs, ps, a.q_abs, a.q_rel, a.r_coeff, a.gate2);
+    a.z_state[i] = zs;
+    a.p_state[i] = ps;
+    z = zs;
   }
   a.depth_out[i] = z;
   const float axu = a.ax[u], byv = a.by[v];
@@ -60,23 +53,11 @@ __global__ void registration_kernel(DepthKernelArgs a) {
   int index;
   if (a.identity) {  // identity_row
     index = z > 0.0f ? i : -1;
-  } else {  // registration_row
-    const float axu = a.ax[u], byv = a.by[v];
-    const float b0 = byv * a.R[1] + a.R[2];
-    const float b1 = byv * a.R[4] + a.R[5];
-    const float b2 = byv * a.R[7] + a.R[8];
-    const float px = z * (axu * a.R[0] + b0) + a.T[0];
-    const float py = z * (axu * a.R[3] + b1) + a.T[1];
-    const float pz = z * (axu * a.R[6] + b2) + a.T[2];
-    const bool front = (z > 0.0f) & (pz > 1e-6f);
-    const float inv = 1.0f / (front ? pz : 1.0f);
-    const float uu = a.fx * px * inv + a.cx + 0.5f;
-    const float vv = a.fy * py * inv + a.cy + 0.5f;
-    const bool inside = front & (uu >= 0.0f) & (uu < static_cast<float>(a.rgb_w)) & (vv >= 0.0f) &
-                        (vv < static_cast<float>(a.rgb_h));
-    const int ui = static_cast<int>(inside ? uu : 0.0f);
-    const int vi = static_cast<int>(inside ? vv : 0.0f);
-    index = inside ? vi * a.rgb_w + ui : -1;
+  } else {  // registration_row's per-pixel function
+    const float byv = a.by[v];
+    index = depth::detail::registration_index(z, a.ax[u], byv * a.R[1] + a.R[2], byv * a.R[4] + a.R[5],
+                                              byv * a.R[7] + a.R[8], a.R, a.T, a.fx, a.fy, a.cx, a.cy,
+                                              a.rgb_w, a.rgb_h);
   }
   std::uint8_t b = 0, g = 0, rr = 0;  // gather_row: black without a colour pixel
   if (index >= 0) {

@@ -3,6 +3,8 @@
 // -fno-trapping-math.
 #pragma once
 
+#include "pixel_kernels.hpp"
+
 #include <rgbdflow/depth/temporal_filter.hpp>
 
 #include <cmath>
@@ -35,20 +37,11 @@ inline void lut_row(const std::uint16_t* raw, const float* table, std::uint32_t 
 inline void kalman_row(const float* m_in, float* z_state, float* p_state, float* out,
                        const KalmanCoefficients& c, int n) {
   for (int i = 0; i < n; ++i) {
-    const float m = m_in[i];
-    const float z = z_state[i];
-    const float m2 = m * m;
-    const float r = c.r_coeff * (m2 * m2);           // sigma_z(m)^2
-    const float pp = p_state[i] + (c.q_abs + c.q_rel * r);  // P- = P + q
-    const float nu = m - z;                          // innovation
-    const float s = pp + r;                          // innovation variance
-    const bool keep = (m > 0.0f) & (z > 0.0f) & (nu * nu <= c.gate2 * s);
-    const float k = pp / (s + 1e-30f);               // eq. 4 (guard only matters when s = 0)
-    const float z_new = keep ? z + k * nu : m;       // eq. 5, or reset to the measurement
-    const float p_new = keep ? (1.0f - k) * pp : r;  // eq. 6, or reset to r (0 when invalid)
-    z_state[i] = z_new;
-    p_state[i] = p_new;
-    out[i] = z_new;
+    float z = z_state[i], p = p_state[i];
+    kalman_pixel(m_in[i], z, p, c.q_abs, c.q_rel, c.r_coeff, c.gate2);
+    z_state[i] = z;
+    p_state[i] = p;
+    out[i] = z;
   }
 }
 
@@ -99,23 +92,8 @@ inline void registration_row(const float* z_row, const float* ax, float by, cons
   const float b0 = by * R[1] + R[2];
   const float b1 = by * R[4] + R[5];
   const float b2 = by * R[7] + R[8];
-  for (int i = 0; i < n; ++i) {
-    const float z = z_row[i];
-    const float px = z * (ax[i] * R[0] + b0) + T[0];
-    const float py = z * (ax[i] * R[3] + b1) + T[1];
-    const float pz = z * (ax[i] * R[6] + b2) + T[2];
-    const bool front = (z > 0.0f) & (pz > 1e-6f);
-    const float inv = 1.0f / (front ? pz : 1.0f);
-    // Nearest pixel floor(x + 0.5): inside the image x + 0.5 >= 0, where truncation is floor,
-    // so no floor() call is needed (it blocks vectorisation without SSE4.1).
-    const float u = fx * px * inv + cx + 0.5f;
-    const float v = fy * py * inv + cy + 0.5f;
-    const bool inside = front & (u >= 0.0f) & (u < static_cast<float>(rgb_w)) & (v >= 0.0f) &
-                        (v < static_cast<float>(rgb_h));
-    const int ui = static_cast<int>(inside ? u : 0.0f);
-    const int vi = static_cast<int>(inside ? v : 0.0f);
-    index[i] = inside ? vi * rgb_w + ui : -1;
-  }
+  for (int i = 0; i < n; ++i)
+    index[i] = registration_index(z_row[i], ax[i], b0, b1, b2, R, T, fx, fy, cx, cy, rgb_w, rgb_h);
 }
 
 // Identity registration indices (depth already on the colour grid).
