@@ -65,18 +65,6 @@ Frames make_frames() {
   return f;
 }
 
-markers::MarkerDetectorOptions detector_options() {  // markers.detect's defaults
-  markers::MarkerDetectorOptions o;
-  o.filter.close_size = 3;
-  o.filter.hull_centroid = true;
-  return o;
-}
-
-depth::DepthPipelineOptions depth_options() {  // depth.pipeline's defaults
-  depth::DepthPipelineOptions o;
-  o.colour_hole_fill = 3;
-  return o;
-}
 
 // Runs body(round) until `seconds` have passed (after one warm-up round); returns rounds/s.
 template <typename F>
@@ -101,14 +89,14 @@ void row(const char* what, int cameras, double frames_per_s, int poses) {
 enum class Mode { kChained, kStages, kGpuOnly };
 
 void gpu_rows(const Frames& f, double seconds) {
-  const auto options = detector_options();
+  const auto options = markers::MarkerDetectorOptions{};
   const cuda::MarkerMaskOptions mask_options{{}, options.filter.kernel_size, options.filter.close_size};
   for (int n : {1, 8, 32, 64}) {
     std::vector<std::unique_ptr<cuda::DepthPipelineCuda>> depth;
     std::vector<std::unique_ptr<cuda::MarkerMaskCuda>> mask;
     std::vector<std::unique_ptr<cuda::MaskMarkerDetector>> det;
     for (int i = 0; i < n; ++i) {
-      depth.push_back(std::make_unique<cuda::DepthPipelineCuda>(f.cameras[i % f.cameras.size()], depth_options()));
+      depth.push_back(std::make_unique<cuda::DepthPipelineCuda>(f.cameras[i % f.cameras.size()]));
       mask.push_back(std::make_unique<cuda::MarkerMaskCuda>(640, 480, mask_options, depth.back()->stream()));
       det.push_back(std::make_unique<cuda::MaskMarkerDetector>(options));
     }
@@ -146,9 +134,9 @@ void gpu_rows(const Frames& f, double seconds) {
 }
 
 void cpu_rows(const Frames& f, double seconds) {
-  const auto options = detector_options();
+  const auto options = markers::MarkerDetectorOptions{};
   {
-    depth::DepthPipeline p(f.cameras[0], depth_options());
+    depth::DepthPipeline p(f.cameras[0]);
     markers::MarkerDetector d(options);
     int poses = 0;
     const double r = rate(seconds, [&](std::size_t round) {
@@ -162,7 +150,7 @@ void cpu_rows(const Frames& f, double seconds) {
   std::vector<std::unique_ptr<depth::DepthPipeline>> p;
   std::vector<std::unique_ptr<markers::MarkerDetector>> d;
   for (int i = 0; i < threads; ++i) {
-    p.push_back(std::make_unique<depth::DepthPipeline>(f.cameras[i % f.cameras.size()], depth_options()));
+    p.push_back(std::make_unique<depth::DepthPipeline>(f.cameras[i % f.cameras.size()]));
     d.push_back(std::make_unique<markers::MarkerDetector>(options));
   }
   std::vector<int> valid(threads, 0);

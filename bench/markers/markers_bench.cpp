@@ -73,14 +73,6 @@ void BM_MarkerDetectorWindow(benchmark::State& st) {
 BENCHMARK(BM_MarkerDetectorWindow)->Unit(benchmark::kMillisecond);
 
 #ifdef RGBDFLOW_BENCH_SIM_LAB
-// markers.detect's defaults.
-MarkerDetectorOptions stage_options() {
-  MarkerDetectorOptions o;
-  o.filter.close_size = 3;
-  o.filter.hull_centroid = true;
-  return o;
-}
-
 // The simulated lab as the graph sees it: camera k0's frame after depth.pipeline (its defaults:
 // colour registered on the depth grid with the hole fill, xyz), the case of markers.detect in
 // five_kinect.json: the first tick from 30 on where the detector finds all three markers.
@@ -95,10 +87,9 @@ struct SimLabFrame {
     rgbdflow::capture::sim::MultiKinectSimulator sim(cfg, cams);
     std::vector<rgbdflow::capture::sim::SimFrame> out;
     rgbdflow::depth::DepthPipelineOptions options;  // depth.pipeline's defaults
-    options.colour_hole_fill = 3;
-    options.temporal_filter = false;  // one frame on its own
+    options.temporal_filter = false;                  // but one frame on its own
     rgbdflow::depth::DepthPipeline pipe(cams[0], options);
-    MarkerDetector det(stage_options());
+    MarkerDetector det;
     for (tick = 30; tick < 900; ++tick) {
       sim.render(tick, out);
       pipe.process(out[0].raw_disparity, out[0].bgr);
@@ -137,7 +128,7 @@ void BM_SimLabThresholdPlainOpenCv(benchmark::State& st) {
 BENCHMARK(BM_SimLabThresholdPlainOpenCv)->Unit(benchmark::kMillisecond);
 
 void BM_SimLabMarkerDetectorFullFrame(benchmark::State& st) {
-  MarkerDetector det(stage_options());
+  MarkerDetector det;
   const auto& f = sim_frame();
   for (auto _ : st) benchmark::DoNotOptimize(det.detect(f.colour, f.xyz).pose.valid);
   st.counters["valid"] = det.detect(f.colour, f.xyz).pose.valid;

@@ -222,15 +222,11 @@ TEST_F(GpuTwin, MarkerMaskFromTheDepthPipelinesDeviceColourNeedsNoRoundTrip) {
 
 TEST_F(GpuTwin, DetectionFromTheGpuMaskEqualsTheCpuDetector) {
   const SimFrames& s = sim_frames();
-  markers::MarkerDetectorOptions o;  // as markers.detect's defaults
-  o.filter.close_size = 3;
-  o.filter.hull_centroid = true;
-  depth::DepthPipelineOptions d;  // as depth.pipeline's defaults
-  d.colour_hole_fill = 3;
+  const markers::MarkerDetectorOptions o;  // markers.detect's defaults
   int poses = 0;
   for (std::size_t c = 0; c < s.cameras.size(); ++c) {
-    depth::DepthPipeline cpu(s.cameras[c], d);
-    DepthPipelineCuda gpu(s.cameras[c], d);
+    depth::DepthPipeline cpu(s.cameras[c]);
+    DepthPipelineCuda gpu(s.cameras[c]);
     markers::MarkerDetector cpu_det(o);
     MaskMarkerDetector gpu_det(o);
     MarkerMaskCuda mask(640, 480, {{}, o.filter.kernel_size, o.filter.close_size});

@@ -29,25 +29,26 @@ namespace {
 class BaselineMarkersStage final : public Stage {
  public:
   static StageInfo info() {
+    const markers::MarkerDetectorOptions d;  // markers.detect's defaults (its library's)
     return StageInfo("baseline.markers",
                      "markers.detect done with one OpenCV call per step, full frame (benchmark baseline)")
         .input<DepthFrame>("depth", "xyz and colour registered on the depth grid")
         .output<PoseMeasurement>("pose", "robot pose in the camera frame (valid = false: no measurement)")
-        .param("h_min", Param::integer(20).minimum(0).maximum(179).describe("hue lower bound (OpenCV H = hue / 2)"))
-        .param("h_max", Param::integer(40).minimum(0).maximum(179).describe("hue upper bound (>= h_min)"))
-        .param("s_min", Param::integer(100).minimum(0).maximum(255).describe("saturation lower bound"))
-        .param("s_max", Param::integer(255).minimum(0).maximum(255).describe("saturation upper bound"))
-        .param("v_min", Param::integer(40).minimum(0).maximum(255).describe("value lower bound"))
-        .param("v_max", Param::integer(255).minimum(0).maximum(255).describe("value upper bound"))
-        .param("kernel", Param::integer(3).minimum(0).maximum(31).describe("opening kernel, px (0 or 1 = off)"))
-        .param("close_kernel", Param::integer(3).minimum(0).maximum(31).describe("closing kernel, px (0 or 1 = off)"))
-        .param("hull_centroid", Param::boolean(true).describe("centroid of the blob's convex hull"))
-        .param("min_area", Param::number(12).minimum(0).describe("smallest blob area, px"))
-        .param("max_area", Param::number(40000).minimum(0).describe("largest blob area, px"))
-        .param("min_fill", Param::number(0.35).minimum(0).maximum(1).describe("blob area / bounding-box area, at least"))
-        .param("max_aspect", Param::number(3.0).minimum(1).describe("bounding-box aspect ratio, at most"))
-        .param("tolerance", Param::number(0.05).exclusive_minimum(0).describe("allowed error per triangle side, m"))
-        .param("max_candidates", Param::integer(10).minimum(3).describe("largest blobs tried for the triangle"))
+        .param("h_min", Param::integer(d.range.h_min).minimum(0).maximum(179).describe("hue lower bound (OpenCV H = hue / 2)"))
+        .param("h_max", Param::integer(d.range.h_max).minimum(0).maximum(179).describe("hue upper bound (>= h_min)"))
+        .param("s_min", Param::integer(d.range.s_min).minimum(0).maximum(255).describe("saturation lower bound"))
+        .param("s_max", Param::integer(d.range.s_max).minimum(0).maximum(255).describe("saturation upper bound"))
+        .param("v_min", Param::integer(d.range.v_min).minimum(0).maximum(255).describe("value lower bound"))
+        .param("v_max", Param::integer(d.range.v_max).minimum(0).maximum(255).describe("value upper bound"))
+        .param("kernel", Param::integer(d.filter.kernel_size).minimum(0).maximum(31).describe("opening kernel, px (0 or 1 = off)"))
+        .param("close_kernel", Param::integer(d.filter.close_size).minimum(0).maximum(31).describe("closing kernel, px (0 or 1 = off)"))
+        .param("hull_centroid", Param::boolean(d.filter.hull_centroid).describe("centroid of the blob's convex hull"))
+        .param("min_area", Param::number(d.filter.min_area).minimum(0).describe("smallest blob area, px"))
+        .param("max_area", Param::number(d.filter.max_area).minimum(0).describe("largest blob area, px"))
+        .param("min_fill", Param::number(d.filter.min_fill).minimum(0).maximum(1).describe("blob area / bounding-box area, at least"))
+        .param("max_aspect", Param::number(d.filter.max_aspect).minimum(1).describe("bounding-box aspect ratio, at most"))
+        .param("tolerance", Param::number(d.tolerance).exclusive_minimum(0).describe("allowed error per triangle side, m"))
+        .param("max_candidates", Param::integer(d.max_candidates).minimum(3).describe("largest blobs tried for the triangle"))
         .stateful();
   }
 

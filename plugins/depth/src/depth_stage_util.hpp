@@ -4,6 +4,7 @@
 #pragma once
 
 #include <rgbdflow/depth/depth_lut.hpp>
+#include <rgbdflow/depth/depth_pipeline.hpp>
 #include <rgbdflow/depth/temporal_filter.hpp>
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/rig.hpp>
@@ -40,7 +41,7 @@ class MatPool {
 // The colour registration's hole fill (projection.hpp), shared by depth.pipeline, its GPU twin
 // and depth.project.
 inline Param colour_hole_fill_param() {
-  return Param::integer(3).minimum(0).maximum(32).describe(
+  return Param::integer(DepthPipelineOptions{}.colour_hole_fill).minimum(0).maximum(32).describe(
       "register colour into depth holes: a pixel without depth takes the depth of the nearest valid "
       "pixel of its row at most this many pixels away (0: holes stay black); the depth keeps its holes");
 }

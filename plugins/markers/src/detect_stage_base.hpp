@@ -30,29 +30,32 @@ namespace rgbdflow::markers {
 
 // The ports and parameters of markers.detect (and of its twins under another name).
 inline StageInfo detect_stage_info(std::string name, std::string summary) {
+  const MarkerDetectorOptions d;  // the library's defaults are the stage's
   return StageInfo(std::move(name), std::move(summary))
       .input<DepthFrame>("depth", "xyz and colour registered on the depth grid")
       .output<PoseMeasurement>("pose", "robot pose in the camera frame (valid = false: no measurement)")
-      .param("h_min", Param::integer(20).minimum(0).maximum(179).describe("hue lower bound (OpenCV H = hue / 2)"))
-      .param("h_max", Param::integer(40).minimum(0).maximum(179).describe("hue upper bound; below h_min wraps around 0"))
-      .param("s_min", Param::integer(100).minimum(0).maximum(255).describe("saturation lower bound"))
-      .param("s_max", Param::integer(255).minimum(0).maximum(255).describe("saturation upper bound"))
-      .param("v_min", Param::integer(40).minimum(0).maximum(255).describe("value lower bound"))
-      .param("v_max", Param::integer(255).minimum(0).maximum(255).describe("value upper bound"))
-      .param("kernel", Param::integer(3).minimum(0).maximum(31).describe("opening (erode, dilate) kernel size, px"))
-      .param("close_kernel", Param::integer(3).minimum(0).maximum(31).describe(
+      .param("h_min", Param::integer(d.range.h_min).minimum(0).maximum(179).describe("hue lower bound (OpenCV H = hue / 2)"))
+      .param("h_max", Param::integer(d.range.h_max).minimum(0).maximum(179).describe("hue upper bound; below h_min wraps around 0"))
+      .param("s_min", Param::integer(d.range.s_min).minimum(0).maximum(255).describe("saturation lower bound"))
+      .param("s_max", Param::integer(d.range.s_max).minimum(0).maximum(255).describe("saturation upper bound"))
+      .param("v_min", Param::integer(d.range.v_min).minimum(0).maximum(255).describe("value lower bound"))
+      .param("v_max", Param::integer(d.range.v_max).minimum(0).maximum(255).describe("value upper bound"))
+      .param("kernel", Param::integer(d.filter.kernel_size).minimum(0).maximum(31).describe("opening (erode, dilate) kernel size, px"))
+      .param("close_kernel", Param::integer(d.filter.close_size).minimum(0).maximum(31).describe(
                                  "closing kernel after the opening, px (fills pinholes of colour noise; 0 or 1 = off)"))
-      .param("hull_centroid", Param::boolean(true).describe(
+      .param("hull_centroid", Param::boolean(d.filter.hull_centroid).describe(
                                   "centroid of the blob's convex hull (robust to holes bitten into its rim)"))
-      .param("min_area", Param::number(12).minimum(0).describe("smallest blob area, px"))
-      .param("max_area", Param::number(40000).minimum(0).describe("largest blob area, px"))
-      .param("min_fill", Param::number(0.35).minimum(0).maximum(1).describe("blob area / bounding-box area, at least"))
-      .param("max_aspect", Param::number(3.0).minimum(1).describe("bounding-box aspect ratio, at most"))
-      .param("triangle", Param::number_array({0.15, 0.0, -0.12, 0.12, -0.12, -0.12})
+      .param("min_area", Param::number(d.filter.min_area).minimum(0).describe("smallest blob area, px"))
+      .param("max_area", Param::number(d.filter.max_area).minimum(0).describe("largest blob area, px"))
+      .param("min_fill", Param::number(d.filter.min_fill).minimum(0).maximum(1).describe("blob area / bounding-box area, at least"))
+      .param("max_aspect", Param::number(d.filter.max_aspect).minimum(1).describe("bounding-box aspect ratio, at most"))
+      .param("triangle", Param::number_array({d.triangle.markers[0].x(), d.triangle.markers[0].y(),
+                                              d.triangle.markers[1].x(), d.triangle.markers[1].y(),
+                                              d.triangle.markers[2].x(), d.triangle.markers[2].y()})
                              .describe("marker (x, y) on the robot (x forward, y left), m: front, back left, back right"))
-      .param("tolerance", Param::number(0.05).exclusive_minimum(0).describe("allowed error per triangle side, m"))
-      .param("max_candidates", Param::integer(10).minimum(3).describe("largest blobs tried for the triangle"))
-      .param("single_blob", Param::boolean(false).describe("one coloured object: the largest blob is the target"))
+      .param("tolerance", Param::number(d.tolerance).exclusive_minimum(0).describe("allowed error per triangle side, m"))
+      .param("max_candidates", Param::integer(d.max_candidates).minimum(3).describe("largest blobs tried for the triangle"))
+      .param("single_blob", Param::boolean(d.single_blob).describe("one coloured object: the largest blob is the target"))
       .param("search_window", Param::boolean(true).describe("search around the predicted markers first"))
       .param("window_margin_px", Param::integer(40).minimum(0).describe("margin around the predicted markers, px"))
       .param("lost_after_ticks", Param::integer(5).minimum(1).describe(

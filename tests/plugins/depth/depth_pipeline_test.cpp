@@ -99,7 +99,9 @@ TEST(DepthPipeline, TumRegisteredDepthEqualsSeparateSteps) {
   cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
   cam.depth_registered = true;
   cam.depth_scale = 5000.0;
-  DepthPipeline fused(cam);
+  DepthPipelineOptions options;
+  options.colour_hole_fill = 0;  // the plain registration (the fill: the test below)
+  DepthPipeline fused(cam, options);
   const DepthLut lut = DepthLut::scaled(5000.0, {}, {});
   TemporalDepthFilter filter(640, 480);
   const ColourRegistration reg(cam.rgb, cam.rgb, {}, true);

@@ -38,7 +38,8 @@ struct DepthPipelineOptions {
   bool temporal_filter = true;
   TemporalFilterOptions filter;
   unsigned outputs = kOutputAll;      // DepthOutput bits
-  int colour_hole_fill = 0;           // ColourRegistration's hole fill, px along a row (0: none)
+  int colour_hole_fill = 3;           // ColourRegistration's hole fill, px along a row (0: none,
+                                      // the paper's registration); depth.pipeline's default
 };
 
 class DepthPipeline {

@@ -42,14 +42,14 @@ struct BlobFilter {
   // Closing kernel applied after the opening (square, pixels; 0 or 1 = off). It fills pinholes
   // of colour noise and, where the colour registration has no hole fill, the holes that pixels
   // without depth leave in a blob (they register as black: IR interference drops 3 x 3
-  // clusters). markers.detect uses 3 behind depth.pipeline's hole fill.
-  int close_size = 0;
+  // clusters). 3 by default (markers.detect's default), behind depth.pipeline's hole fill.
+  int close_size = 3;
   // Centroid of the blob's convex hull (polygon moments) instead of the mask's moments. Holes
   // bitten into a small marker's rim (pixels without colour, noise) pull the mask centroid by up
   // to 2-3 px; the hull bridges them. A convex marker's hull is its outline, so
   // the centroid of an intact blob barely changes (the hull through pixel centres is half a
-  // pixel smaller all round, symmetrically).
-  bool hull_centroid = false;
+  // pixel smaller all round, symmetrically). On by default (markers.detect's default).
+  bool hull_centroid = true;
 };
 
 struct Blob {
