@@ -69,6 +69,22 @@ TEST(Messages, TrackAndFusedEstimatesRoundTrip) {
   EXPECT_EQ(fb->position, f.position);
 }
 
+TEST(Messages, DerivedMessageCarriesStampAndTruth) {
+  auto truth = std::make_shared<GroundTruth>();
+  truth->valid = true;
+  auto frame = std::make_shared<RgbdFrame>();
+  frame->stamp = 12.5;
+  frame->truth = truth;
+  const auto depth = derived_message<DepthFrame>(std::shared_ptr<const RgbdFrame>(frame));
+  EXPECT_EQ(depth->stamp, 12.5);
+  EXPECT_EQ(depth->truth, truth);
+  EXPECT_FALSE(depth->valid);
+  const auto none = derived_message<PoseMeasurement>(std::shared_ptr<const DepthFrame>());
+  ASSERT_NE(none, nullptr);
+  EXPECT_EQ(none->stamp, 0.0);
+  EXPECT_EQ(none->truth, nullptr);
+}
+
 TEST(Messages, TruncatedDataIsAnError) {
   PoseMeasurement p;
   p.valid = true;

@@ -128,4 +128,17 @@ struct RGBDFLOW_API FusedEstimate final : MessageOf<FusedEstimate> {
   nlohmann::json fields() const override;
 };
 
+// A new message of type Out made from `in`, the message it is computed from: the stamp and the
+// ground truth are carried over (a default Out when `in` is null). For stages that turn one
+// message into another, e.g. derived_message<DepthFrame>(io.input<RgbdFrame>(0)).
+template <typename Out, typename In>
+std::shared_ptr<Out> derived_message(const std::shared_ptr<const In>& in) {
+  auto out = std::make_shared<Out>();
+  if (in) {
+    out->stamp = in->stamp;
+    out->truth = in->truth;
+  }
+  return out;
+}
+
 }  // namespace rgbdflow

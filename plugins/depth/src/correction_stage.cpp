@@ -36,11 +36,7 @@ class CorrectionStage final : public Stage {
 
   void process(StageIO& io) override {
     const auto in = io.input<DepthFrame>(0);
-    auto out = std::make_shared<DepthFrame>();
-    if (in) {
-      out->stamp = in->stamp;
-      out->truth = in->truth;
-    }
+    auto out = derived_message<DepthFrame>(in);
     if (in && in->valid && !in->depth.empty()) {
       out->valid = true;
       if (!levels_) {

@@ -30,11 +30,7 @@ class FromRawStage final : public Stage {
 
   void process(StageIO& io) override {
     const auto frame = io.input<RgbdFrame>(0);
-    auto out = std::make_shared<DepthFrame>();
-    if (frame) {
-      out->stamp = frame->stamp;
-      out->truth = frame->truth;
-    }
+    auto out = derived_message<DepthFrame>(frame);
     if (frame && frame->delivered && !frame->depth.empty()) {
       const CameraSpec cam = stage::camera_for_frame(camera_, *frame);
       if (!lut_ || cam.depth_scale != scale_) {

@@ -58,11 +58,7 @@ class PipelineStageBase : public Stage {
 
   void process(StageIO& io) override {
     const auto frame = io.input<RgbdFrame>(0);
-    auto out = std::make_shared<DepthFrame>();
-    if (frame) {
-      out->stamp = frame->stamp;
-      out->truth = frame->truth;
-    }
+    auto out = derived_message<DepthFrame>(frame);
     if (!frame || !frame->delivered || frame->depth.empty()) {
       io.emit(0, std::move(out));
       return;

@@ -45,11 +45,7 @@ class ProjectStage final : public Stage {
   void process(StageIO& io) override {
     const auto in = io.input<DepthFrame>(0);
     const auto frame = io.input<RgbdFrame>(1);
-    auto out = std::make_shared<DepthFrame>();
-    if (in) {
-      out->stamp = in->stamp;
-      out->truth = in->truth;
-    }
+    auto out = derived_message<DepthFrame>(in);
     if (!in || !in->valid || in->depth.empty()) {
       io.emit(0, std::move(out));
       return;

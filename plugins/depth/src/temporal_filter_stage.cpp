@@ -38,11 +38,7 @@ class TemporalFilterStage final : public Stage {
 
   void process(StageIO& io) override {
     const auto in = io.input<DepthFrame>(0);
-    auto out = std::make_shared<DepthFrame>();
-    if (in) {
-      out->stamp = in->stamp;
-      out->truth = in->truth;
-    }
+    auto out = derived_message<DepthFrame>(in);
     if (in && in->valid && !in->depth.empty()) {
       if (!filter_ || filter_->state().size() != in->depth.size())
         filter_.emplace(in->depth.cols, in->depth.rows, options_);

@@ -50,11 +50,7 @@ class ValidityStage final : public Stage {
 
   void process(StageIO& io) override {
     const auto in = io.input<DepthFrame>(0);
-    auto out = std::make_shared<DepthFrame>();
-    if (in) {
-      out->stamp = in->stamp;
-      out->truth = in->truth;
-    }
+    auto out = derived_message<DepthFrame>(in);
     if (in && in->valid && !in->depth.empty()) {
       out->depth = pool_.acquire(in->depth.size(), CV_32FC1);
       const float lo = lo_, hi = hi_;

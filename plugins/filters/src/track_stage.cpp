@@ -90,11 +90,7 @@ void TrackStage::process(StageIO& io) {
     failed_seen_ = true;
     first_failed_tick_ = io.tick();
   }
-  auto e = std::make_shared<TrackEstimate>();
-  if (pose) {
-    e->stamp = pose->stamp;
-    e->truth = pose->truth;
-  }
+  auto e = derived_message<TrackEstimate>(pose);
   e->valid = o.valid;
   e->measured = o.measured;
   if (measured) e->measurement = pose->position;

@@ -98,11 +98,7 @@ class DetectStageBase : public Stage {
 
   void process(StageIO& io) override {
     const auto in = io.input<DepthFrame>(0);
-    auto out = std::make_shared<PoseMeasurement>();
-    if (in) {
-      out->stamp = in->stamp;
-      out->truth = in->truth;
-    }
+    auto out = derived_message<PoseMeasurement>(in);
     if (!in || !in->valid || in->xyz.empty() || in->bgr.empty()) {
       io.emit(0, std::move(out));
       return;
