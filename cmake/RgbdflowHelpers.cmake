@@ -49,9 +49,9 @@ function(rgbdflow_add_library name)
 endfunction()
 
 # A GoogleTest executable registered with CTest.
-#   rgbdflow_add_test(NAME SOURCES ... LIBS ...)
+#   rgbdflow_add_test(NAME SOURCES ... LIBS ... [PROPERTIES test properties ...])
 function(rgbdflow_add_test name)
-  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${A_SOURCES})
   target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest GTest::gtest_main)
   # tests/support: what the suites share (the plugin registry of the build tree).
@@ -61,5 +61,5 @@ function(rgbdflow_add_test name)
     RGBDFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RGBDFLOW_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   rgbdflow_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${A_PROPERTIES})
 endfunction()

@@ -16,7 +16,7 @@ PACKAGES=(
   libboost-dev libboost-filesystem-dev libcli11-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libfreenect-dev libfreenect-bin gnuplot-nox
-  cyclonedds-dev cyclonedds-tools
+  cyclonedds-dev cyclonedds-tools libceres-dev
 )
 
 log() { printf '\033[1m[rgbdflow]\033[0m %s\n' "$*" >&2; }

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <rgbdflow/error.hpp>
+#include <rgbdflow/executor.hpp>
+#include <rgbdflow/graph.hpp>
 #include <rgbdflow/registry.hpp>
 
 #include <CLI/CLI.hpp>
@@ -32,7 +34,13 @@ std::unique_ptr<Registry> make_registry(const GlobalOptions& g, bool warn_reject
 // other exception to exit 3.
 int guarded(const std::function<int()>& body);
 
-void register_graph_commands(CLI::App& app, GlobalOptions& g);  // run, validate, plugins, dot
-void register_tool_commands(CLI::App& app, GlobalOptions& g);   // filter-replay, calibrate-depth, ...
+// Runs a graph as `rgbdflow run` does: SIGINT, SIGTERM and SIGHUP stop it (the ticks in flight
+// finish and every stage flushes its files), with a progress line when stderr is a terminal and
+// `progress` is set. `stop_signal` gets the signal that stopped the run (0: none).
+RunResult run_graph(const Graph& graph, const Registry& registry, RunOptions opt, bool progress, int& stop_signal);
+
+void register_graph_commands(CLI::App& app, GlobalOptions& g);         // run, validate, plugins, dot
+void register_tool_commands(CLI::App& app, GlobalOptions& g);          // filter-replay, calibrate-depth, ...
+void register_calibrate_rig_command(CLI::App& app, GlobalOptions& g);  // calibrate-rig
 
 }  // namespace rgbdflow::cli

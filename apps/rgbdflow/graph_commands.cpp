@@ -102,31 +102,8 @@ int run_command(const GlobalOptions& g, const RunArgs& a) {
   if (!a.trace.empty()) opt.trace_file = fs::path(a.trace);
   opt.realtime = a.realtime;
   opt.in_flight = a.in_flight;
-  opt.stop = &g_stop;
-  const bool tty = isatty(STDERR_FILENO) && !a.quiet;
-  if (tty) {
-    opt.progress = [](std::uint64_t done, std::optional<std::uint64_t> total, double secs) {
-      const double rate = secs > 0 ? static_cast<double>(done) / secs : 0.0;
-      std::string line = fmt::format("\r  tick {}", done);
-      if (total)
-        line += fmt::format("/{} ({:.0f}%)", *total,
-                            *total ? 100.0 * static_cast<double>(done) / static_cast<double>(*total) : 0.0);
-      line += fmt::format("  {:.1f} ticks/s", rate);
-      if (total && rate > 0 && done < *total)
-        line += fmt::format("  ETA {}", human_duration(static_cast<double>(*total - done) / rate));
-      std::fprintf(stderr, "%s\033[K", line.c_str());
-      std::fflush(stderr);
-    };
-  }
-  Executor exec(graph, *registry, opt);
-  g_stop = false;
-  g_signal = 0;
-  const int signals[] = {SIGINT, SIGTERM, SIGHUP};
-  void (*previous[3])(int);
-  for (int i = 0; i < 3; ++i) previous[i] = std::signal(signals[i], on_stop_signal);
-  RunResult r = exec.run();
-  for (int i = 0; i < 3; ++i) std::signal(signals[i], previous[i]);
-  if (tty) std::fprintf(stderr, "\r\033[K");
+  int stop_signal = 0;
+  RunResult r = run_graph(graph, *registry, opt, !a.quiet, stop_signal);
   const fs::path stats_file = a.stats.empty() ? fs::path(a.out) / "stats.json" : fs::path(a.stats);
   int code = kExitOk;
   try {
@@ -141,7 +118,7 @@ int run_command(const GlobalOptions& g, const RunArgs& a) {
     return kExitRunFailed;
   }
   if (r.stopped) {
-    const int sig = g_signal.load();
+    const int sig = stop_signal;
     std::cerr << fmt::format("stopped after {} ticks{}; outputs are complete up to there\n", r.ticks,
                              sig ? fmt::format(" ({})", strsignal(sig)) : "");
     // An interrupted run is not a success: 128 + the signal, as shells report it (130 for Ctrl-C).
@@ -151,6 +128,36 @@ int run_command(const GlobalOptions& g, const RunArgs& a) {
 }
 
 }  // namespace
+
+RunResult run_graph(const Graph& graph, const Registry& registry, RunOptions opt, bool progress, int& stop_signal) {
+  opt.stop = &g_stop;
+  const bool tty = progress && isatty(STDERR_FILENO);
+  if (tty) {
+    opt.progress = [](std::uint64_t done, std::optional<std::uint64_t> total, double secs) {
+      const double rate = secs > 0 ? static_cast<double>(done) / secs : 0.0;
+      std::string line = fmt::format("\r  tick {}", done);
+      if (total)
+        line += fmt::format("/{} ({:.0f}%)", *total,
+                            *total ? 100.0 * static_cast<double>(done) / static_cast<double>(*total) : 0.0);
+      line += fmt::format("  {:.1f} ticks/s", rate);
+      if (total && rate > 0 && done < *total)
+        line += fmt::format("  ETA {}", human_duration(static_cast<double>(*total - done) / rate));
+      std::fprintf(stderr, "%s\033[K", line.c_str());
+      std::fflush(stderr);
+    };
+  }
+  Executor exec(graph, registry, opt);
+  g_stop = false;
+  g_signal = 0;
+  const int signals[] = {SIGINT, SIGTERM, SIGHUP};
+  void (*previous[3])(int);
+  for (int i = 0; i < 3; ++i) previous[i] = std::signal(signals[i], on_stop_signal);
+  RunResult r = exec.run();
+  for (int i = 0; i < 3; ++i) std::signal(signals[i], previous[i]);
+  if (tty) std::fprintf(stderr, "\r\033[K");
+  stop_signal = g_signal.load();
+  return r;
+}
 
 void register_graph_commands(CLI::App& app, GlobalOptions& g) {
   // run ---------------------------------------------------------------------------------------

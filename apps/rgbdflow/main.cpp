@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
 
   register_graph_commands(app, global);
   register_tool_commands(app, global);
+  register_calibrate_rig_command(app, global);
   app.parse_complete_callback([&] {
     spdlog::set_pattern("%^%l%$: %v");
     spdlog::set_level(global.verbose ? spdlog::level::debug : spdlog::level::warn);

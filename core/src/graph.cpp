@@ -467,6 +467,16 @@ void add_overrides(GraphDocument& doc, const std::vector<std::string>& sets) {
       }
       continue;
     }
+    if (eq != std::string::npos && s.substr(0, eq) == "rig") {  // the top-level "rig", from the working folder
+      const std::string text = s.substr(eq + 1);
+      if (text.empty()) {
+        problems.push_back({"command line", "--set " + s, "expected rig=FILE (a rig file, docs/rig-format.md)"});
+      } else {
+        doc.rig = fs::absolute(text).lexically_normal();
+        doc.rig_origin = {"command line", "--set rig"};
+      }
+      continue;
+    }
     if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq) {
       problems.push_back({"command line", "--set " + s, "expected node.param=value or node.stage=name"});
       continue;

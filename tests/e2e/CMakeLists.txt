@@ -7,6 +7,22 @@ rgbdflow_add_test(rgbdflow_e2e_tests SOURCES cli_test.cpp LIBS nlohmann_json::nl
 target_compile_definitions(rgbdflow_e2e_tests PRIVATE RGBDFLOW_CLI="$<TARGET_FILE:rgbdflow>")
 add_dependencies(rgbdflow_e2e_tests rgbdflow)
 
+# rgbdflow calibrate-rig on the simulator: the setup runs the calibration graph once (60 s of five
+# cameras); the suite checks the result against the simulator's true camera poses.
+if(TARGET rgbdflow-calib)
+  set(calib_dir "${CMAKE_CURRENT_BINARY_DIR}/calibrate_rig")
+  add_test(NAME e2e.calibrate_rig_setup
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/calibrate_rig_setup.sh" "${PROJECT_SOURCE_DIR}"
+            "$<TARGET_FILE:rgbdflow>" "${calib_dir}")
+  set_tests_properties(e2e.calibrate_rig_setup PROPERTIES FIXTURES_SETUP calibrate_rig TIMEOUT 600)
+  rgbdflow_add_test(rgbdflow_e2e_calibrate_rig_tests SOURCES calibrate_rig_test.cpp
+    LIBS nlohmann_json::nlohmann_json Eigen3::Eigen
+    PROPERTIES FIXTURES_REQUIRED calibrate_rig)
+  target_compile_definitions(rgbdflow_e2e_calibrate_rig_tests PRIVATE RGBDFLOW_CLI="$<TARGET_FILE:rgbdflow>"
+    RGBDFLOW_CALIBRATE_RIG_DIR="${calib_dir}")
+  add_dependencies(rgbdflow_e2e_calibrate_rig_tests rgbdflow)
+endif()
+
 # Every repository path named in comments and docs exists (scripts/check-references.sh says what
 # it checks), and the checker itself finds broken references on a tree made for the purpose.
 add_test(NAME e2e.check_references

@@ -1,5 +1,7 @@
 // End-to-end: the rgbdflow command on the shipped graphs, as a user runs it. Each test checks a
 // claim of the README or the issues against ground truth or an independent run.
+#include "cli_util.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <gtest/gtest.h>
@@ -15,42 +17,8 @@
 
 namespace {
 
-namespace fs = std::filesystem;
+using namespace e2e;
 using nlohmann::json;
-
-const fs::path kSource = RGBDFLOW_SOURCE_DIR;
-const fs::path kCli = RGBDFLOW_CLI;
-
-struct Result {
-  int code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-// Runs a shell script in the source folder (graphs use paths relative to their own folder),
-// with $RGBDFLOW naming the CLI; captures stdout and stderr together.
-Result shell(const std::string& script) {
-  const fs::path log = fs::temp_directory_path() / ("rgbdflow_e2e_" + std::to_string(::getpid()) + ".log");
-  const std::string cmd = "cd '" + kSource.string() + "' && ( RGBDFLOW='" + kCli.string() + "'; " + script + " ) > '" +
-                          log.string() + "' 2>&1";
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.output = ss.str();
-  fs::remove(log);
-  return r;
-}
-
-Result rgbdflow(const std::string& args) { return shell("\"$RGBDFLOW\" " + args); }
-
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 json accuracy(const fs::path& out, const std::string& label) {
   return json::parse(read_file(out / ("accuracy_" + label + ".json")));
