@@ -58,7 +58,7 @@ class ObservationsStage final : public StageOf<ObservationsOptions> {
       const auto p = io.get(poses_, c);
       if (!p || !p->valid || p->markers.size() < 3) continue;
       ObservationRow row;
-      row.tick = p->tick;
+      row.tick = io.tick();
       row.camera = rig_->cameras[c].id;
       for (int m = 0; m < 3; ++m) row.markers[m] = p->markers[static_cast<std::size_t>(m)].point;
       if (p->truth && p->truth->valid && !p->truth->markers[0].isZero()) row.reference = p->truth->markers;
