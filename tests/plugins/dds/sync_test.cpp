@@ -180,28 +180,75 @@ TEST(DdsSync, DuplicatesAreDropped) {
   EXPECT_EQ(g->samples[0], 0);  // the first one is kept
 }
 
+// Emits complete groups of both cameras for capture ticks [from, to) and pops each.
+void deliver(Sync& s, std::uint64_t from, std::uint64_t to, double now, std::uint64_t edge_tick_offset = 0) {
+  for (std::uint64_t k = from; k < to; ++k) {
+    for (std::size_t c = 0; c < 2; ++c)
+      s.add(c, static_cast<double>(k) * kPeriod, k - (c == 1 ? edge_tick_offset : 0), static_cast<int>(100 * k + c),
+            now);
+    const auto g = s.pop(now);
+    ASSERT_TRUE(g);
+    ASSERT_FALSE(g->gap) << k;
+  }
+}
+
 TEST(DdsSync, TicksNobodyDeliveredComeOutAsGaps) {
   Sync s(2, options());
-  add(s, 0, 10, 0.0);
-  add(s, 1, 10, 0.0);
-  auto g = s.pop(0.0);
-  ASSERT_TRUE(g);
-  EXPECT_EQ(g->tick, 10u);
-  add(s, 0, 13, 0.1);
-  add(s, 1, 13, 0.1);
-  for (std::uint64_t k = 11; k <= 12; ++k) {
-    g = s.pop(0.1);
+  deliver(s, 10, 14, 0.0);  // four groups: the period (1/30 s) is known from their stamps
+  add(s, 0, 17, 0.1);
+  add(s, 1, 17, 0.1);
+  for (std::uint64_t k = 14; k <= 16; ++k) {
+    const auto g = s.pop(0.1);
     ASSERT_TRUE(g);
     EXPECT_TRUE(g->gap);
     EXPECT_EQ(g->tick, k);
-    EXPECT_NEAR(g->stamp, static_cast<double>(k) * kPeriod, 1e-12);  // interpolated
+    EXPECT_NEAR(g->stamp, static_cast<double>(k) * kPeriod, 1e-9);  // one period apart
     EXPECT_FALSE(g->samples[0]);
   }
-  g = s.pop(0.1);
+  const auto g = s.pop(0.1);
   ASSERT_TRUE(g);
   EXPECT_FALSE(g->gap);
-  EXPECT_EQ(g->tick, 13u);
-  EXPECT_EQ(s.counts()[0].missing, 2u);
+  EXPECT_EQ(g->tick, 17u);
+  EXPECT_EQ(*g->samples[1], 1701);
+  EXPECT_EQ(s.counts()[0].missing, 3u);
+  // A sample for a tick that went out as a gap is late.
+  add(s, 0, 15, 0.2);
+  EXPECT_EQ(s.counts()[0].late, 1u);
+}
+
+TEST(DdsSync, NoGapsBeforeThePeriodIsKnown) {
+  Sync s(2, options());
+  deliver(s, 10, 12, 0.0);  // one step only
+  add(s, 0, 15, 0.1);
+  add(s, 1, 15, 0.1);
+  const auto g = s.pop(0.1);
+  ASSERT_TRUE(g);
+  EXPECT_FALSE(g->gap);
+  EXPECT_EQ(g->tick, 12u);  // dense: the next tick after 11
+}
+
+TEST(DdsSync, AnEdgeThatRestartsItsTickCountMakesNoGap) {
+  // Camera 1's edge restarts: its ticks start again at 0 while its stamps go on on the capture
+  // clock. The groups stay dense, nothing is counted missing, no tick is repeated.
+  Sync s(2, options());
+  deliver(s, 0, 100, 0.0);
+  deliver(s, 100, 200, 1.0, /*edge_tick_offset=*/100);  // camera 1 says ticks 0..99
+  EXPECT_EQ(s.counts()[0].missing, 0u);
+  EXPECT_EQ(s.counts()[1].missing, 0u);
+  EXPECT_EQ(s.counts()[0].used, 200u);
+  // The same with camera 1 the first of its group to arrive.
+  for (std::uint64_t k = 200; k < 203; ++k) {
+    s.add(1, static_cast<double>(k) * kPeriod, k - 200, static_cast<int>(100 * k + 1), 2.0);
+    s.add(0, static_cast<double>(k) * kPeriod, k, static_cast<int>(100 * k), 2.0);
+    const auto g = s.pop(2.0);
+    ASSERT_TRUE(g);
+    EXPECT_FALSE(g->gap);
+    EXPECT_EQ(g->tick, k);
+  }
+  // ... and back to camera 0 first (its tick 203 after camera 1's 2): still no gap.
+  deliver(s, 203, 206, 3.0, /*edge_tick_offset=*/200);
+  EXPECT_EQ(s.counts()[0].missing, 0u);
+  EXPECT_EQ(s.counts()[1].missing, 0u);
 }
 
 }  // namespace

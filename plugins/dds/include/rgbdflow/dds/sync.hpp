@@ -20,14 +20,18 @@
 // (camera_lost()), is not waited for; its next sample makes it present again (counted as a
 // rejoin), so an edge that restarts takes part again from its first new sample on (its stamps
 // must come from the same clock: samples stamped before the last emitted group are late).
-// Ticks: an emitted group has the tick of its first sample. When the next group's tick is ahead
-// of the last emitted tick + 1 (a tick no camera delivered), pop() first returns the skipped
-// ticks as empty groups (`gap` = true, stamps interpolated, every camera missing) so that output
-// ticks stay dense and in step with the capture's, up to kMaxGapTicks; a larger jump restarts the
-// tick count there. A tick that goes back (a restarted edge numbering from 0) is emitted as is.
+// Ticks: the groups' ticks are a dense count, starting at the first group's capture tick. Gaps
+// are found by stamp, not by the edges' tick numbers (an edge that restarts numbers its ticks
+// from 0 again, while its stamps go on on the shared capture clock). The frame period is the
+// median of the last 15 stamp steps between consecutive groups. When the next group's stamp is
+// k > 1 periods after the last emitted one (rounded), pop() first returns the k - 1 skipped
+// ticks as empty groups (`gap` = true, stamps one period apart, every camera missing), up to
+// kMaxGapTicks; a longer silence is not filled. No gap is filled before three steps are known.
 #pragma once
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -118,16 +122,20 @@ class StampSynchronizer {
     auto it = pending_.begin();
     Entry& e = it->second;
     if (!ready(e, now)) return std::nullopt;
-    if (emitted_any_ && e.group.tick > next_tick_ && e.group.tick - next_tick_ <= kMaxGapTicks) {
-      Group gap;
-      gap.gap = true;
-      gap.tick = next_tick_;
-      const double span = static_cast<double>(e.group.tick - last_tick_);
-      gap.stamp = watermark_ + (e.group.stamp - watermark_) * static_cast<double>(next_tick_ - last_tick_) / span;
-      gap.samples.resize(n_);
-      for (auto& k : counts_) ++k.missing;
-      ++next_tick_;
-      return gap;
+    const double period = period_estimate();
+    if (emitted_any_ && period > 0.0) {
+      const double skipped = std::round((e.group.stamp - watermark_) / period) - 1.0;
+      if (skipped >= 1.0 && skipped <= static_cast<double>(kMaxGapTicks)) {
+        Group gap;
+        gap.gap = true;
+        gap.tick = next_tick_++;
+        gap.stamp = watermark_ + period;
+        gap.samples.resize(n_);
+        for (auto& k : counts_) ++k.missing;
+        watermark_ = gap.stamp;  // a sample for this tick that still comes is late
+        last_was_gap_ = true;
+        return gap;
+      }
     }
     Group out = std::move(e.group);
     pending_.erase(it);
@@ -139,11 +147,29 @@ class StampSynchronizer {
         if (++missed_in_row_[c] >= o_.absent_after) absent_[c] = true;
       }
     }
+    if (emitted_any_) {
+      out.tick = next_tick_;
+      if (!last_was_gap_ && out.stamp > watermark_) {
+        steps_[step_count_ % steps_.size()] = out.stamp - watermark_;
+        ++step_count_;
+      }
+    }
     emitted_any_ = true;
+    last_was_gap_ = false;
     watermark_ = out.stamp;
-    last_tick_ = out.tick;
     next_tick_ = out.tick + 1;
     return out;
+  }
+
+  // The frame period learned from the stamps (0 while fewer than three steps are known).
+  double period_estimate() const {
+    const std::size_t n = std::min<std::size_t>(step_count_, steps_.size());
+    if (n < 3) return 0.0;
+    std::array<double, 15> sorted{};
+    std::copy(steps_.begin(), steps_.begin() + static_cast<std::ptrdiff_t>(n), sorted.begin());
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(n / 2),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(n));
+    return sorted[n / 2];
   }
 
   // The local time at which the oldest group is due without further samples (+inf: none pending).
@@ -207,7 +233,10 @@ class StampSynchronizer {
   double last_arrival_ = -kInf;
   bool emitted_any_ = false;
   double watermark_ = -kInf;
-  std::uint64_t last_tick_ = 0, next_tick_ = 0;
+  std::uint64_t next_tick_ = 0;
+  bool last_was_gap_ = false;
+  std::array<double, 15> steps_{};  // the last stamp steps between consecutive groups (ring)
+  std::size_t step_count_ = 0;
 };
 
 }  // namespace rgbdflow::dds
