@@ -62,6 +62,13 @@ JsonFields::JsonFields(const json& j, std::string file, std::string pointer, std
 
 bool JsonFields::has(const std::string& key) const { return j_.is_object() && j_.contains(key); }
 
+std::vector<std::string> JsonFields::keys() const {
+  std::vector<std::string> k;
+  if (j_.is_object())
+    for (auto it = j_.begin(); it != j_.end(); ++it) k.push_back(it.key());
+  return k;
+}
+
 void JsonFields::problem(const std::string& sub, const std::string& message) {
   ok_ = false;
   problems_->push_back({file_, pointer_ + sub, message});

@@ -27,6 +27,7 @@ class JsonFields {
 
   bool ok() const { return ok_; }
   bool has(const std::string& key) const;
+  std::vector<std::string> keys() const;  // the object's field names (none when not an object)
   void problem(const std::string& sub_pointer, const std::string& message);
 
   std::string string(const std::string& key);  // required

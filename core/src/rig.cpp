@@ -5,7 +5,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <iterator>
+#include <tuple>
 
 namespace rgbdflow {
 
@@ -36,6 +40,37 @@ namespace {
 
 using detail::JsonFields;
 
+// {"k1": .., "k2": .., "p1": .., "p2": .., "k3": ..}: OpenCV's coefficients, each optional (0),
+// finite; other fields are errors (k4..k6 of OpenCV's rational model are not supported).
+Distortion read_distortion(JsonFields& f) {
+  Distortion d;
+  static const char* const kNames[] = {"k1", "k2", "p1", "p2", "k3"};
+  double* const values[] = {&d.k1, &d.k2, &d.p1, &d.p2, &d.k3};
+  for (const std::string& key : f.keys())
+    if (std::find(std::begin(kNames), std::end(kNames), key) == std::end(kNames))
+      f.problem("/" + key,
+                "unknown distortion coefficient; expected k1, k2, p1, p2, k3 (OpenCV's 5-coefficient model)");
+  for (int i = 0; i < 5; ++i) {
+    if (!f.has(kNames[i])) continue;
+    const double x = f.number(kNames[i]);
+    if (std::isfinite(x))
+      *values[i] = x;
+    else
+      f.problem(std::string("/") + kNames[i], fmt::format("= {}. Expected a finite number", x));
+  }
+  return d;
+}
+
+// A distortion the image can be undistorted with (Intrinsics::lens_invertible).
+void check_invertible(JsonFields& f, const std::string& sub, const Intrinsics& k) {
+  if (!k.distorted() || !(k.fx > 0 && k.fy > 0)) return;
+  int u = 0, v = 0;
+  if (!k.lens_invertible(&u, &v))
+    f.problem(sub, fmt::format("cannot be inverted at pixel ({}, {}) of the {} x {} image (no undistorted ray there, "
+                               "or the model folds before it)",
+                               u, v, k.width, k.height));
+}
+
 Intrinsics read_intrinsics(JsonFields f) {
   Intrinsics k;
   k.width = f.integer("width", 640, 1, 1 << 14);
@@ -44,6 +79,11 @@ Intrinsics read_intrinsics(JsonFields f) {
   k.fy = f.positive("fy");
   k.cx = f.number("cx");
   k.cy = f.number("cy");
+  if (f.has("distortion")) {
+    auto d = f.object("distortion");
+    k.distortion = read_distortion(d);
+    if (f.ok() && d.ok()) check_invertible(d, "", k);
+  }
   return k;
 }
 
@@ -114,6 +154,18 @@ CameraSpec read_camera(JsonFields f) {
     c.sim.interference_rate = s.number_in("interference_rate", c.sim.interference_rate, 0.0, 1.0);
     c.sim.colour_noise = s.non_negative("colour_noise", c.sim.colour_noise);
     c.sim.seed_offset = static_cast<std::uint64_t>(s.integer("seed_offset", 0, 0, 1LL << 40));
+    // The true lenses (simulator only): default the camera's own distortion.
+    for (const auto& [key, lens, k] : {std::tuple{"ir_distortion", &c.sim.ir_distortion, &c.ir},
+                                       std::tuple{"rgb_distortion", &c.sim.rgb_distortion, &c.rgb}}) {
+      if (!s.has(key)) continue;
+      auto d = s.object(key);
+      *lens = read_distortion(d);
+      if (d.ok()) {
+        Intrinsics rendered = *k;
+        rendered.distortion = **lens;
+        check_invertible(d, "", rendered);
+      }
+    }
   }
   return c;
 }

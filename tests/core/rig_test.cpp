@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace rgbdflow {
 namespace {
 
@@ -52,6 +54,66 @@ TEST(Rig, ProblemsAreReportedWithPointers) {
              "rig.json: /cameras/1/camera_to_world/R: is not a rotation matrix (R R^T != I)",
              "rig.json: /cameras/1/simulation/interference_rate = 1.5. Expected a number in [0, 1]",
              "rig.json: /cameras/1/id: duplicate camera id 'k0' (also /cameras/0)"));
+}
+
+TEST(Rig, DistortionIsOptionalAndZeroByDefault) {
+  const json doc = json::parse(R"({"cameras": [
+    {"id": "a", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]}},
+    {"id": "b", "ir": {"fx": 517.3, "fy": 516.5, "cx": 318.6, "cy": 255.3,
+                       "distortion": {"k1": 0.262383, "k2": -0.953104, "p1": -0.005358, "p2": 0.002628, "k3": 1.163314}},
+     "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]}},
+    {"id": "c", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240},
+     "rgb": {"fx": 525, "fy": 525, "cx": 320, "cy": 240, "distortion": {"k1": 0.05}},
+     "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]},
+     "simulation": {"ir_distortion": {"k1": -0.1, "p2": 0.001}, "rgb_distortion": {}}}]})");
+  const Rig rig = parse_rig(doc, "rig.json");
+  const CameraSpec& a = rig.cameras[0];
+  EXPECT_TRUE(a.ir.distortion.none());
+  EXPECT_TRUE(a.rgb.distortion.none());
+  EXPECT_FALSE(a.sim.ir_distortion.has_value());  // the simulator renders the rig's lens
+  EXPECT_FALSE(a.sim.rgb_distortion.has_value());
+  // All five coefficients, in OpenCV's order; rgb defaults to ir, lens included.
+  const CameraSpec& b = rig.cameras[1];
+  for (const Intrinsics* k : {&b.ir, &b.rgb}) {
+    EXPECT_EQ(k->distortion.k1, 0.262383);
+    EXPECT_EQ(k->distortion.k2, -0.953104);
+    EXPECT_EQ(k->distortion.p1, -0.005358);
+    EXPECT_EQ(k->distortion.p2, 0.002628);
+    EXPECT_EQ(k->distortion.k3, 1.163314);
+  }
+  // Missing coefficients are 0; the simulation's true lenses are read apart from the rig's.
+  const CameraSpec& c = rig.cameras[2];
+  EXPECT_TRUE(c.ir.distortion.none());
+  EXPECT_EQ(c.rgb.distortion, (Distortion{0.05, 0, 0, 0, 0}));
+  ASSERT_TRUE(c.sim.ir_distortion.has_value());
+  EXPECT_EQ(*c.sim.ir_distortion, (Distortion{-0.1, 0, 0, 0.001, 0}));
+  ASSERT_TRUE(c.sim.rgb_distortion.has_value());
+  EXPECT_TRUE(c.sim.rgb_distortion->none());  // rendered without the lens the rig gives
+}
+
+TEST(Rig, DistortionProblemsAreReportedWithPointers) {
+  json doc = json::parse(R"({"cameras": [
+    {"id": "a", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240, "distortion": {"k1": "big", "k4": 0.1}},
+     "rgb": {"fx": 580, "fy": 580, "cx": 320, "cy": 240, "distortion": [0.1, 0, 0, 0, 0]},
+     "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]}},
+    {"id": "b", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240, "distortion": {"k1": -1}},
+     "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]},
+     "simulation": {"rgb_distortion": {"k1": 0.1}}}]})");
+  // JSON text has no infinities or NaN, but documents built in code (or parsed from 1e999) can.
+  doc["cameras"][1]["simulation"]["rgb_distortion"]["k2"] = std::numeric_limits<double>::infinity();
+  doc["cameras"][1]["simulation"]["ir_distortion"] = {{"p1", std::numeric_limits<double>::quiet_NaN()}};
+  const auto p = testing::problems_of([&] { parse_rig(doc, "rig.json"); });
+  // k1 = -1 folds at r = 0.58 (r (1 - r^2) peaks at 0.385), and the corner (0, 0) is at
+  // r_d = 0.69: its only preimage is beyond the fold.
+  EXPECT_THAT(p, ::testing::ElementsAre(
+                     "rig.json: /cameras/0/ir/distortion/k4: unknown distortion coefficient; expected k1, k2, p1, "
+                     "p2, k3 (OpenCV's 5-coefficient model)",
+                     "rig.json: /cameras/0/ir/distortion/k1: expected a number, got \"big\"",
+                     "rig.json: /cameras/0/rgb/distortion: expected an object, got [0.1,0,0,0,0]",
+                     "rig.json: /cameras/1/ir/distortion: cannot be inverted at pixel (0, 0) of the 640 x 480 image "
+                     "(no undistorted ray there, or the model folds before it)",
+                     "rig.json: /cameras/1/simulation/ir_distortion/p1 = nan. Expected a finite number",
+                     "rig.json: /cameras/1/simulation/rgb_distortion/k2 = inf. Expected a finite number"));
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 // rgbdflow/rig.hpp: the camera rig a graph runs on (graphs/rigs/*.json; docs/rig-format.md).
 //
-// A rig lists the cameras: per camera its IR (depth) and RGB intrinsics, the IR->RGB transform,
-// the camera->world extrinsics the pipeline uses ("calibrated"), the raw-disparity model, the
-// depth correction polynomial with its residual covariance K_n, and simulator-only sensor
-// parameters (true pose, bias, noise, interference). Parsing checks every field and reports
-// problems with their JSON pointers.
+// A rig lists the cameras: per camera its IR (depth) and RGB intrinsics with their optional lens
+// distortion, the IR->RGB transform, the camera->world extrinsics the pipeline uses
+// ("calibrated"), the raw-disparity model, the depth correction polynomial with its residual
+// covariance K_n, and simulator-only sensor parameters (true pose, true lenses, bias, noise,
+// interference). Parsing checks every field and reports problems with their JSON pointers.
 #pragma once
 
 #include <rgbdflow/camera_model.hpp>
@@ -53,6 +53,9 @@ struct SensorSimulation {
   double interference_rate = 0.0;       // fraction of pixels lost where views overlap
   double colour_noise = 2.0;            // std of colour sensor noise, 8-bit levels
   std::uint64_t seed_offset = 0;        // decorrelates the cameras' noise
+  // The lenses the simulator renders with; empty: the camera's own ir / rgb distortion. Set to
+  // render a distortion the pipeline is not told about (or a different one).
+  std::optional<Distortion> ir_distortion, rgb_distortion;
 
   double bias_at(double z) const {
     double b = 0.0, p = 1.0;
