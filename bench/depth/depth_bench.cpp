@@ -135,6 +135,35 @@ void BM_FusedPipelineTum(benchmark::State& st) {
 // hole_fill 3 is depth.pipeline's default.
 BENCHMARK(BM_FusedPipelineTum)->Arg(3)->Arg(0)->ArgName("hole_fill")->Unit(benchmark::kMillisecond);
 
+// With lens distortion (TUM fr1's published lens on both cameras): per-pixel ray tables for the
+// xyz and the RGB lens in the registration; compare with BM_FusedPipeline/filter:1/hole_fill:3.
+const Distortion kFr1Lens{0.262383, -0.953104, -0.005358, 0.002628, 1.163314};
+
+void BM_FusedPipelineLens(benchmark::State& st) {
+  CameraSpec cam = kinect_camera();
+  cam.ir.distortion = kFr1Lens;
+  cam.rgb.distortion = kFr1Lens;
+  DepthPipeline p(cam, {});
+  const cv::Mat r0 = raw_frame(1), r1 = raw_frame(2), colour = colour_frame();
+  int k = 0;
+  for (auto _ : st) {
+    p.process((k++ & 1) ? r1 : r0, colour);
+    benchmark::DoNotOptimize(p.colour().data);
+  }
+}
+BENCHMARK(BM_FusedPipelineLens)->Unit(benchmark::kMillisecond);
+
+// The one-off cost of a lens: undistorting every pixel once, when a camera's stage is built.
+void BM_RayTableLens(benchmark::State& st) {
+  Intrinsics k = kinect_camera().ir;
+  k.distortion = kFr1Lens;
+  for (auto _ : st) {
+    const RayTable r(k);
+    benchmark::DoNotOptimize(r.rx.data());
+  }
+}
+BENCHMARK(BM_RayTableLens)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();

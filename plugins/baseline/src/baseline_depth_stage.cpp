@@ -62,15 +62,15 @@ class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
     depth::TemporalFilterOptions fo = o.filter;
     fo.disparity = cam_.disparity;
     kc_ = depth::KalmanCoefficients::from(fo);
-    // Per-pixel ray images (x/z, y/z) of the IR grid.
-    const depth::RayTable rays(cam_.ir);
+    // Per-pixel ray images (x/z, y/z) of the IR grid (undistorted through its lens).
+    const depth::RayTable rays(cam_.ir, true);
     const cv::Size size(cam_.ir.width, cam_.ir.height);
     ax_.create(size, CV_32FC1);
     ay_.create(size, CV_32FC1);
     for (int v = 0; v < size.height; ++v)
       for (int u = 0; u < size.width; ++u) {
-        ax_.at<float>(v, u) = rays.ax[u];
-        ay_.at<float>(v, u) = rays.by[v];
+        ax_.at<float>(v, u) = rays.rx_row(v)[u];
+        ay_.at<float>(v, u) = rays.ry_row(v)[u];
       }
     zs_ = cv::Mat::zeros(size, CV_32FC1);
     ps_ = cv::Mat::zeros(size, CV_32FC1);
@@ -173,7 +173,8 @@ class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
     zs_.copyTo(out);
   }
 
-  // p' = R (z ray) + T projected with the RGB intrinsics; cv::remap LINEAR; black without depth.
+  // p' = R (z ray) + T projected with the RGB intrinsics (through the RGB lens: OpenCV's model,
+  // camera_model.hpp); cv::remap LINEAR; black without depth.
   void register_colour(const cv::Mat& z, const cv::Mat& bgr, cv::Mat& out) {
     const Eigen::Matrix3d& R = cam_.ir_to_rgb.R;
     const Eigen::Vector3d& T = cam_.ir_to_rgb.T;
@@ -185,10 +186,38 @@ class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
     }
     cv::compare(p[2], 1e-6, mask_, cv::CMP_LE);
     p[2].setTo(1.0, mask_);
-    cv::divide(p[0], p[2], map_x_, cam_.rgb.fx);
-    cv::add(map_x_, cv::Scalar(cam_.rgb.cx), map_x_);
-    cv::divide(p[1], p[2], map_y_, cam_.rgb.fy);
-    cv::add(map_y_, cv::Scalar(cam_.rgb.cy), map_y_);
+    if (cam_.rgb.distorted()) {
+      const Distortion& d = cam_.rgb.distortion;
+      cv::divide(p[0], p[2], nx_);
+      cv::divide(p[1], p[2], ny_);
+      cv::multiply(nx_, nx_, x2_);
+      cv::multiply(ny_, ny_, y2_);
+      cv::multiply(nx_, ny_, xy_);
+      cv::add(x2_, y2_, r2_);
+      // radial = 1 + r2 (k1 + r2 (k2 + r2 k3))
+      cv::multiply(r2_, d.k3, radial_);
+      cv::add(radial_, cv::Scalar(d.k2), radial_);
+      cv::multiply(radial_, r2_, radial_);
+      cv::add(radial_, cv::Scalar(d.k1), radial_);
+      cv::multiply(radial_, r2_, radial_);
+      cv::add(radial_, cv::Scalar(1.0), radial_);
+      // x_d = x radial + 2 p1 x y + p2 (r2 + 2 x^2); y_d = y radial + p1 (r2 + 2 y^2) + 2 p2 x y
+      cv::multiply(nx_, radial_, map_x_);
+      cv::scaleAdd(xy_, 2.0 * d.p1, map_x_, map_x_);
+      cv::scaleAdd(r2_, d.p2, map_x_, map_x_);
+      cv::scaleAdd(x2_, 2.0 * d.p2, map_x_, map_x_);
+      cv::multiply(ny_, radial_, map_y_);
+      cv::scaleAdd(xy_, 2.0 * d.p2, map_y_, map_y_);
+      cv::scaleAdd(r2_, d.p1, map_y_, map_y_);
+      cv::scaleAdd(y2_, 2.0 * d.p1, map_y_, map_y_);
+      map_x_.convertTo(map_x_, CV_32F, cam_.rgb.fx, cam_.rgb.cx);
+      map_y_.convertTo(map_y_, CV_32F, cam_.rgb.fy, cam_.rgb.cy);
+    } else {
+      cv::divide(p[0], p[2], map_x_, cam_.rgb.fx);
+      cv::add(map_x_, cv::Scalar(cam_.rgb.cx), map_x_);
+      cv::divide(p[1], p[2], map_y_, cam_.rgb.fy);
+      cv::add(map_y_, cv::Scalar(cam_.rgb.cy), map_y_);
+    }
     cv::compare(z, 0.0, keep_, cv::CMP_LE);
     cv::bitwise_or(mask_, keep_, mask_);
     map_x_.setTo(-1e4, mask_);  // outside the image: black border
@@ -204,6 +233,7 @@ class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
   cv::Mat ax_, ay_, zs_, ps_;
   cv::Mat rawf_, d_, z_, valid_, mask_, t_, b1_, b2_, tmp_;
   cv::Mat r_, pp_, nu_, s_, k_, keep_, x_, y_, map_x_, map_y_;
+  cv::Mat nx_, ny_, x2_, y2_, xy_, r2_, radial_;  // the RGB lens (distorted cameras only)
 };
 
 RGBDFLOW_REGISTER_STAGE(BaselineDepthStage);

@@ -5,6 +5,7 @@
 
 #include "pixel_kernels.hpp"
 
+#include <rgbdflow/depth/projection.hpp>
 #include <rgbdflow/depth/temporal_filter.hpp>
 
 #include <cmath>
@@ -53,6 +54,24 @@ inline void back_project_row(const float* z, const float* ax, float by, float* x
   }
 }
 
+// One row of back-projection with per-pixel rays (a lens): xyz = z (rx[u], ry[u], 1).
+inline void back_project_rays_row(const float* z, const float* rx, const float* ry, float* xyz, int n) {
+  for (int i = 0; i < n; ++i) {
+    xyz[3 * i + 0] = rx[i] * z[i];
+    xyz[3 * i + 1] = ry[i] * z[i];
+    xyz[3 * i + 2] = z[i];
+  }
+}
+
+// Row v of back-projection with a RayTable: per-pixel rays where the table has them, else the
+// separable ones (the same floats for a pinhole grid).
+inline void back_project_table_row(const RayTable& rays, int v, const float* z, float* xyz, int n) {
+  if (rays.per_pixel())
+    back_project_rays_row(z, rays.rx_row(v), rays.ry_row(v), xyz, n);
+  else
+    back_project_row(z, rays.ax.data(), rays.by[v], xyz, n);
+}
+
 // One row of registration depth: a valid depth (> 0) is kept; a pixel without depth takes the
 // depth of the nearest valid pixel of the same row at most `radius` pixels away (the left one on
 // a tie), or stays 0 (negative and NaN depths count as none). Used only to look up colour for
@@ -92,6 +111,15 @@ inline void registration_row(const float* z_row, const float* ax, float by, cons
   const float b2 = by * R[7] + R[8];
   for (int i = 0; i < n; ++i)
     index[i] = registration_index(z_row[i], ax[i], b0, b1, b2, R, T, fx, fy, cx, cy, rgb_w, rgb_h);
+}
+
+// One row of registration indices through the colour camera's lens, with per-pixel rays (rx, ry)
+// of the depth row: registration_index_lens per pixel.
+inline void registration_lens_row(const float* z_row, const float* rx, const float* ry, const float* R, const float* T,
+                                  float fx, float fy, float cx, float cy, const LensParams& lens, int rgb_w, int rgb_h,
+                                  int* index, int n) {
+  for (int i = 0; i < n; ++i)
+    index[i] = registration_index_lens(z_row[i], rx[i], ry[i], R, T, fx, fy, cx, cy, lens, rgb_w, rgb_h);
 }
 
 // Identity registration indices (depth already on the colour grid).

@@ -17,7 +17,7 @@ DepthPipeline::DepthPipeline(const CameraSpec& camera, const DepthPipelineOption
       grid_(grid_of(camera)),
       lut_(DepthLut::for_camera(camera, options.lut)),
       registration_(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered, options.colour_hole_fill),
-      rays_(grid_),
+      rays_(registration_.rays()),  // the same grid's rays: a lens is undistorted once
       row_depth_(grid_.width),
       row_filled_(grid_.width),
       row_index_(grid_.width) {
@@ -65,7 +65,7 @@ RGBDFLOW_PIXEL_CLONES void DepthPipeline::process_into(const cv::Mat& raw, const
     if (filter_)
       detail::kalman_row(z, filter_->state_mut().ptr<float>(v), filter_->variance_mut().ptr<float>(v), z,
                          filter_->coefficients(), w);
-    if (want_xyz) detail::back_project_row(z, rays_.ax.data(), rays_.by[v], xyz_out.ptr<float>(v), w);
+    if (want_xyz) detail::back_project_table_row(rays_, v, z, xyz_out.ptr<float>(v), w);
     if (want_colour) {
       registration_.row_indices(v, z, row_filled_.data(), row_index_.data());
       detail::gather_row(colour.data, row_index_.data(), colour_out.ptr<std::uint8_t>(v), w,

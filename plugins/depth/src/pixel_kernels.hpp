@@ -50,4 +50,40 @@ RGBDFLOW_PIXEL_FN int registration_index(float z, float ax, float b0, float b1, 
   return inside ? vi * rgb_w + ui : -1;
 }
 
+// The colour camera's lens for registration_index_lens (floats, OpenCV's model; camera_model.hpp):
+// r^2 = x^2 + y^2, x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x y + p2 (r^2 + 2 x^2), y_d
+// likewise with p1 and p2 swapped. r2_max: the largest r^2 that can land in the image (points
+// beyond are outside; where a strong model folds back, they would land inside by mistake).
+struct LensParams {
+  float k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
+  float r2_max = 0;
+};
+
+// Registration index of one pixel through the colour camera's lens: the ray (rx, ry, 1) of the
+// depth pixel (per pixel, undistorted), p' = R (z ray) + T, its normalised (x, y) = p'.xy / p'.z
+// distorted by `lens`, then as registration_index: the nearest pixel floor(x + 0.5), -1 when
+// z <= 0, p'.z <= 0, r^2 > lens.r2_max or outside the colour image. Branch-free.
+RGBDFLOW_PIXEL_FN int registration_index_lens(float z, float rx, float ry, const float* R, const float* T, float fx,
+                                              float fy, float cx, float cy, const LensParams& lens, int rgb_w,
+                                              int rgb_h) {
+  const float px = z * (rx * R[0] + (ry * R[1] + R[2])) + T[0];
+  const float py = z * (rx * R[3] + (ry * R[4] + R[5])) + T[1];
+  const float pz = z * (rx * R[6] + (ry * R[7] + R[8])) + T[2];
+  const bool front = (z > 0.0f) & (pz > 1e-6f);
+  const float inv = 1.0f / (front ? pz : 1.0f);
+  const float x = px * inv, y = py * inv;
+  const float x2 = x * x, y2 = y * y, xy = x * y;
+  const float r2 = x2 + y2;
+  const float radial = 1.0f + r2 * (lens.k1 + r2 * (lens.k2 + r2 * lens.k3));
+  const float xd = x * radial + 2.0f * lens.p1 * xy + lens.p2 * (r2 + 2.0f * x2);
+  const float yd = y * radial + lens.p1 * (r2 + 2.0f * y2) + 2.0f * lens.p2 * xy;
+  const float u = fx * xd + cx + 0.5f;
+  const float v = fy * yd + cy + 0.5f;
+  const bool inside = front & (r2 <= lens.r2_max) & (u >= 0.0f) & (u < static_cast<float>(rgb_w)) & (v >= 0.0f) &
+                      (v < static_cast<float>(rgb_h));
+  const int ui = static_cast<int>(inside ? u : 0.0f);
+  const int vi = static_cast<int>(inside ? v : 0.0f);
+  return inside ? vi * rgb_w + ui : -1;
+}
+
 }  // namespace rgbdflow::depth::detail

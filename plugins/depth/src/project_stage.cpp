@@ -66,8 +66,8 @@ class ProjectStage final : public StageOf<ProjectOptions> {
     if (colour && (frame->bgr.type() != CV_8UC3 || !frame->bgr.isContinuous()))
       throw std::invalid_argument("depth.project: colour must be a continuous CV_8UC3 image");
     if (!rays_ || registered != built_registered_ || (colour && !registration_for(cam))) {
-      rays_.emplace(grid);
       registration_map_.emplace(grid, cam.rgb, cam.ir_to_rgb, registered, hole_fill_);
+      rays_.emplace(registration_map_->rays());
       built_registered_ = registered;
       index_.assign(grid.width, -1);
       filled_.assign(grid.width, 0.0f);
@@ -78,7 +78,7 @@ class ProjectStage final : public StageOf<ProjectOptions> {
     if (colour) out->bgr = bgr_pool_.acquire(depth.size(), CV_8UC3);
     for (int v = 0; v < depth.rows; ++v) {
       const float* z = depth.ptr<float>(v);
-      detail::back_project_row(z, rays_->ax.data(), rays_->by[v], out->xyz.ptr<float>(v), depth.cols);
+      detail::back_project_table_row(*rays_, v, z, out->xyz.ptr<float>(v), depth.cols);
       if (colour) {
         registration_map_->row_indices(v, z, filled_.data(), index_.data());
         detail::gather_row(frame->bgr.data, index_.data(), out->bgr.ptr<std::uint8_t>(v), depth.cols,

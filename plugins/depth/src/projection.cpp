@@ -2,16 +2,50 @@
 
 #include "depth_kernels.hpp"
 
+#include <algorithm>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
 namespace rgbdflow::depth {
 
-RayTable::RayTable(const Intrinsics& k) : ax(k.width), by(k.height) {
+RayTable::RayTable(const Intrinsics& k, bool per_pixel) : width(k.width), height(k.height) {
   if (!(k.fx > 0.0 && k.fy > 0.0) || k.width <= 0 || k.height <= 0)
     throw std::invalid_argument("intrinsics: need fx > 0, fy > 0 and a positive size");
-  for (int u = 0; u < k.width; ++u) ax[u] = static_cast<float>((u - k.cx) / k.fx);
-  for (int v = 0; v < k.height; ++v) by[v] = static_cast<float>((v - k.cy) / k.fy);
+  const std::size_t n = static_cast<std::size_t>(k.width) * k.height;
+  if (!k.distorted()) {
+    ax.resize(k.width);
+    by.resize(k.height);
+    for (int u = 0; u < k.width; ++u) ax[u] = static_cast<float>((u - k.cx) / k.fx);
+    for (int v = 0; v < k.height; ++v) by[v] = static_cast<float>((v - k.cy) / k.fy);
+    if (per_pixel) {
+      rx.resize(n);
+      ry.resize(n);
+      for (int v = 0; v < k.height; ++v)
+        for (int u = 0; u < k.width; ++u) {
+          rx[static_cast<std::size_t>(v) * k.width + u] = ax[u];
+          ry[static_cast<std::size_t>(v) * k.width + u] = by[v];
+        }
+    }
+    return;
+  }
+  int bad_u = 0, bad_v = 0;
+  if (!k.lens_invertible(&bad_u, &bad_v))
+    throw std::invalid_argument("intrinsics: the lens distortion cannot be inverted at pixel (" +
+                                std::to_string(bad_u) + ", " + std::to_string(bad_v) + ") (it folds within the image)");
+  // Undistorted once per pixel, in double (Newton, from the pixel's distorted coordinates).
+  rx.resize(n);
+  ry.resize(n);
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u) {
+      bool converged = false;
+      const Eigen::Vector2d r = k.ray(u, v, &converged);
+      if (!converged)
+        throw std::invalid_argument("intrinsics: the lens distortion cannot be inverted at pixel (" +
+                                    std::to_string(u) + ", " + std::to_string(v) + ")");
+      rx[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(r.x());
+      ry[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(r.y());
+    }
 }
 
 RGBDFLOW_PIXEL_CLONES void back_project(const cv::Mat& depth, const Intrinsics& k, cv::Mat& xyz) {
@@ -21,12 +55,33 @@ RGBDFLOW_PIXEL_CLONES void back_project(const cv::Mat& depth, const Intrinsics& 
   const RayTable rays(k);
   xyz.create(depth.size(), CV_32FC3);
   for (int v = 0; v < depth.rows; ++v)
-    detail::back_project_row(depth.ptr<float>(v), rays.ax.data(), rays.by[v], xyz.ptr<float>(v), depth.cols);
+    detail::back_project_table_row(rays, v, depth.ptr<float>(v), xyz.ptr<float>(v), depth.cols);
 }
+
+namespace {
+
+// The largest undistorted r^2 of the image's border pixels, with a 10 % margin on r: a point
+// further out projects outside the image (for a model that does not fold within the margin).
+float border_r2_max(const Intrinsics& k) {
+  double r2 = 0.0;
+  auto at = [&](int u, int v) { r2 = std::max(r2, k.ray(u, v).squaredNorm()); };
+  for (int u = 0; u < k.width; ++u) {
+    at(u, 0);
+    at(u, k.height - 1);
+  }
+  for (int v = 0; v < k.height; ++v) {
+    at(0, v);
+    at(k.width - 1, v);
+  }
+  return static_cast<float>(1.21 * r2);
+}
+
+}  // namespace
 
 ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intrinsics& rgb,
                                        const RigidTransform& ir_to_rgb, bool identity, int hole_fill)
-    : rays_(depth_grid),
+    // Per-pixel rays when the projection goes through a lens (of either camera).
+    : rays_(depth_grid, !identity && (depth_grid.distorted() || rgb.distorted())),
       w_(depth_grid.width),
       h_(depth_grid.height),
       rgb_w_(rgb.width),
@@ -36,6 +91,7 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
       cx_(static_cast<float>(rgb.cx)),
       cy_(static_cast<float>(rgb.cy)),
       identity_(identity),
+      lens_(!identity && (depth_grid.distorted() || rgb.distorted())),
       hole_fill_(hole_fill) {
   if (hole_fill < 0)
     throw std::invalid_argument("colour registration: hole fill must be >= 0 pixels, got " + std::to_string(hole_fill));
@@ -45,6 +101,13 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
     t_[i] = static_cast<float>(ir_to_rgb.T[i]);
     for (int j = 0; j < 3; ++j) r_[3 * i + j] = static_cast<float>(ir_to_rgb.R(i, j));
   }
+  if (lens_) {
+    const Distortion& d = rgb.distortion;
+    const double k[5] = {d.k1, d.k2, d.p1, d.p2, d.k3};
+    for (int i = 0; i < 5; ++i) dist_[i] = static_cast<float>(k[i]);
+    // A pinhole colour camera has no fold: any r^2 may land in the image.
+    r2_max_ = rgb.distorted() ? border_r2_max(rgb) : std::numeric_limits<float>::infinity();
+  }
 }
 
 RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float* depth_row, float* scratch,
@@ -53,11 +116,22 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float*
     detail::hole_fill_row(depth_row, scratch, w_, hole_fill_);
     depth_row = scratch;
   }
-  if (identity_)
+  if (identity_) {
     detail::identity_row(depth_row, row, w_, index_out, w_);
-  else
+  } else if (lens_) {
+    detail::LensParams lens;
+    lens.k1 = dist_[0];
+    lens.k2 = dist_[1];
+    lens.p1 = dist_[2];
+    lens.p2 = dist_[3];
+    lens.k3 = dist_[4];
+    lens.r2_max = r2_max_;
+    detail::registration_lens_row(depth_row, rays_.rx_row(row), rays_.ry_row(row), r_, t_, fx_, fy_, cx_, cy_, lens,
+                                  rgb_w_, rgb_h_, index_out, w_);
+  } else {
     detail::registration_row(depth_row, rays_.ax.data(), rays_.by[row], r_, t_, fx_, fy_, cx_, cy_, rgb_w_, rgb_h_,
                              index_out, w_);
+  }
 }
 
 void ColourRegistration::apply(const cv::Mat& depth, const cv::Mat& colour, cv::Mat& out) const {

@@ -4,10 +4,15 @@
 // Back-projection (eqs. 7-9): a depth pixel (u, v) at depth z is the camera-frame point
 //   p = ((u - cx) z / fx, (v - cy) z / fy, z)   (metres; OpenCV camera frame)
 // with the intrinsics of the grid the depth lives on (IR for Kinect raw depth, RGB for TUM).
+// With lens distortion (Intrinsics::distortion, OpenCV's model) p = z (x, y, 1), (x, y) the
+// undistorted normalised coordinates of the pixel (Intrinsics::ray), looked up in a per-pixel
+// table built once per camera (RayTable); a pinhole grid keeps the separable per-column and
+// per-row table.
 // Invalid depth (0) gives the point (0, 0, 0); z == 0 marks "no point" in every xyz image.
 //
 // Colour registration (eqs. 10-11, with the RGB camera's own intrinsics, as meant): for each
-// depth pixel p_rgb = R p + T (ir_to_rgb), projected with the RGB intrinsics and sampled NEAREST
+// depth pixel p_rgb = R p + T (ir_to_rgb), projected with the RGB intrinsics (through the RGB
+// lens where it has distortion) and sampled NEAREST
 // (u' = floor(x + 0.5)). Pixels behind the RGB camera or projecting outside the colour image are
 // black (0, 0, 0), and so are pixels without valid depth, except in small holes: with a hole fill
 // of r pixels, a pixel without depth is registered with the depth of the nearest valid pixel of
@@ -35,15 +40,27 @@
 
 namespace rgbdflow::depth {
 
-// Per-column (u - cx) / fx and per-row (v - cy) / fy of a grid: the ray of pixel (u, v) is
-// (ax[u], by[v], 1).
+// The rays of a grid's pixels. A pinhole grid: per-column ax[u] = (u - cx) / fx and per-row
+// by[v] = (v - cy) / fy, the ray of pixel (u, v) being (ax[u], by[v], 1). A grid with lens
+// distortion: per-pixel tables rx, ry (row-major, width x height) of the undistorted
+// (x / z, y / z), the ray (rx[i], ry[i], 1) with i = v width + u; ax and by are then empty.
+// Constructed once per camera (the undistortion is iterative: about 20 ms for 640 x 480).
+// Throws std::invalid_argument for bad intrinsics or a distortion that cannot be inverted at
+// some pixel.
 struct RayTable {
-  std::vector<float> ax, by;
-  explicit RayTable(const Intrinsics& k);
+  std::vector<float> ax, by;  // separable rays (pinhole grids)
+  std::vector<float> rx, ry;  // per-pixel rays (distorted grids, or per_pixel requested)
+  int width = 0, height = 0;
+  // per_pixel: also fill rx, ry for a pinhole grid (the same floats as ax[u], by[v]).
+  explicit RayTable(const Intrinsics& k, bool per_pixel = false);
   RayTable() = default;
+
+  bool per_pixel() const { return !rx.empty(); }
+  const float* rx_row(int v) const { return rx.data() + static_cast<std::size_t>(v) * width; }
+  const float* ry_row(int v) const { return ry.data() + static_cast<std::size_t>(v) * width; }
 };
 
-// xyz(v, u) = depth(v, u) * (ax[u], by[v], 1); depth CV_32FC1, xyz CV_32FC3.
+// xyz(v, u) = depth(v, u) * (ray of (u, v)); depth CV_32FC1, xyz CV_32FC3.
 void back_project(const cv::Mat& depth, const Intrinsics& k, cv::Mat& xyz);
 
 class ColourRegistration {
@@ -66,6 +83,14 @@ class ColourRegistration {
 
   bool identity() const { return identity_; }
   int hole_fill() const { return hole_fill_; }
+  // True when the projection goes through per-pixel rays and the RGB lens (a distorted depth
+  // grid or colour camera); the GPU twin supports only the pinhole projection.
+  bool lens() const { return lens_; }
+  // The RGB lens as floats k1, k2, p1, p2, k3, and the largest undistorted r^2 that can land in
+  // the colour image (with a 10 % margin on r): points beyond are outside.
+  const float* rgb_distortion() const { return dist_; }
+  float rgb_r2_max() const { return r2_max_; }
+  const RayTable& rays() const { return rays_; }
   // The float parameters of the per-pixel projection (the GPU twin uploads the same ones):
   // row-major R and T of ir_to_rgb, the RGB intrinsics.
   const float* rotation() const { return r_; }
@@ -86,6 +111,9 @@ class ColourRegistration {
   float r_[9]{}, t_[3]{};
   float fx_ = 0, fy_ = 0, cx_ = 0, cy_ = 0;  // RGB intrinsics
   bool identity_ = false;
+  bool lens_ = false;
+  float dist_[5]{};
+  float r2_max_ = 0;
   int hole_fill_ = 0;
 };
 
