@@ -48,6 +48,11 @@ DepthPipelineCuda::DepthPipelineCuda(const CameraSpec& camera, const depth::Dept
       want_depth_(options.outputs & depth::kOutputDepth),
       want_xyz_(options.outputs & depth::kOutputXyz),
       want_colour_(options.outputs & depth::kOutputColour) {
+  // The kernels have the separable pinhole rays and the pinhole colour projection only.
+  if (grid_.distorted() || (!camera.depth_registered && camera.rgb.distorted()))
+    throw std::invalid_argument("DepthPipelineCuda: camera '" + camera.id +
+                                "' has lens distortion, which the GPU pipeline does not support; use the CPU "
+                                "DepthPipeline");
   // The host objects give the tables and checks of the CPU pipeline (same values by construction).
   const depth::DepthLut lut = depth::DepthLut::for_camera(camera, options.lut);
   const depth::RayTable rays(grid_);

@@ -8,12 +8,18 @@
 // Params:  as depth.pipeline: validity, min_depth, max_depth, correction, temporal_filter,
 //          registration, colour_hole_fill, q_abs, q_rel, gate_sigma, sigma_coeff, noise_model
 // Example: {"id": "depth_${camera}", "stage": "depth.pipeline_cuda"}
-// Throws at configure when there is no CUDA device ("...; use depth.pipeline").
+// Throws at configure when there is no CUDA device ("...; use depth.pipeline"), and with an
+// InputError naming the rig file, the camera and its distortion's JSON pointer when the camera
+// has lens distortion in the depth grid or (for Kinect raw depth) the colour camera: the kernels
+// have the separable pinhole rays only (checked before the device, so it is reported anywhere).
 #include "pipeline_stage_base.hpp"  // plugins/depth/src: the CPU twin's ports, parameters, process()
 
 #include <rgbdflow/cuda/depth_pipeline_cuda.hpp>
 #include <rgbdflow/cuda/device.hpp>
+#include <rgbdflow/error.hpp>
 #include <rgbdflow/plugin.hpp>
+
+#include <fmt/format.h>
 
 #include <cuda_runtime_api.h>
 
@@ -58,6 +64,19 @@ class PipelineCudaStage final : public depth::PipelineStageBase<PinnedMatPool> {
   }
 
  protected:
+  void check_camera(const CameraSpec& c, const StageContext& ctx) override {
+    const char* lens = nullptr;  // the intrinsics whose distortion the kernels cannot apply
+    if (c.depth_registered ? c.rgb.distorted() : c.ir.distorted())
+      lens = c.depth_registered ? "rgb" : "ir";
+    else if (!c.depth_registered && c.rgb.distorted())
+      lens = "rgb";
+    if (lens == nullptr) return;
+    throw InputError(ctx.rig->file.string(),
+                     ctx.camera >= 0 ? fmt::format("/cameras/{}/{}/distortion", ctx.camera, lens) : std::string(),
+                     fmt::format("depth.pipeline_cuda does not support lens distortion (camera '{}', {} camera); use "
+                                 "depth.pipeline",
+                                 c.id, lens));
+  }
   void check_available() override {
     std::string error;
     if (device_count(&error) == 0)

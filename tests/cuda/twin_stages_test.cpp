@@ -9,6 +9,7 @@
 #include <rgbdflow/capture/sim/lab_layout.hpp>
 #include <rgbdflow/capture/sim/simulator.hpp>
 #include <rgbdflow/cuda/device.hpp>
+#include <rgbdflow/error.hpp>
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/registry.hpp>
 #include <rgbdflow/stage.hpp>
@@ -72,6 +73,36 @@ TEST(NoDevice, ConfigureNamesTheCpuTwin) {
     } catch (const std::runtime_error& e) {
       EXPECT_EQ(std::string(e.what()), gpu + ": no CUDA device (cudaGetDeviceCount: " + error + "); use " + cpu);
     }
+  }
+}
+
+// The GPU kernels have pinhole rays only: a camera with lens distortion is refused at configure
+// with the rig file, the camera's distortion pointer and the CPU twin named, before the device is
+// looked for (so this runs everywhere); a pinhole camera of the same rig is not refused for it.
+TEST(GpuStages, LensDistortionIsRefusedWithItsPointer) {
+  auto rig = std::make_shared<Rig>();
+  rig->file = "rigs/lens.json";
+  rig->cameras = capture::sim::default_lab_cameras();
+  rig->cameras[1].rgb.distortion = {0.1, -0.2, 0.0, 0.0, 0.0};
+  rig->cameras[2].ir.distortion = {0.0, 0.0, 0.001, 0.0, 0.0};
+  const std::shared_ptr<const Rig> r = rig;
+  for (const auto& [camera, what] : {std::pair<int, std::string>{1, "rgb"}, {2, "ir"}}) {
+    try {
+      const auto stage = runner("depth.pipeline_cuda", r, camera);
+      ADD_FAILURE() << "camera " << camera << " with a lens configured";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()), "rigs/lens.json: /cameras/" + std::to_string(camera) + "/" + what +
+                                           "/distortion: depth.pipeline_cuda does not support lens distortion "
+                                           "(camera 'k" +
+                                           std::to_string(camera) + "', " + what + " camera); use depth.pipeline");
+    }
+  }
+  try {
+    const auto stage = runner("depth.pipeline_cuda", r, 0);
+  } catch (const InputError& e) {
+    ADD_FAILURE() << "pinhole camera refused: " << e.what();
+  } catch (const std::runtime_error&) {
+    // no device
   }
 }
 

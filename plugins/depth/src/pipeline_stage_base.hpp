@@ -52,8 +52,9 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   }
 
   void configure(const PipelineStageOptions& o, const StageContext& ctx) override {
-    check_available();
     camera_ = stage::camera_of(ctx);
+    check_camera(camera_, ctx);
+    check_available();
     options_ = static_cast<const DepthPipelineOptions&>(o);
     options_.filter.disparity = camera_.disparity;
     options_.outputs = kOutputDepth | kOutputXyz;
@@ -80,6 +81,9 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   }
 
  protected:
+  // Throws when the stage cannot run this camera (the GPU twin: lens distortion), before
+  // check_available so that it is reported (and testable) without the device.
+  virtual void check_camera(const CameraSpec& /*camera*/, const StageContext& /*ctx*/) {}
   // Throws when the stage cannot run here (the GPU twin: no device).
   virtual void check_available() {}
   // (Re)builds the pipeline for a camera description and options.
