@@ -29,11 +29,15 @@ constexpr int kClusterRowsFactor = 3;  // cluster pool height: 3 image heights
 enum Stream : std::uint64_t { kDisparity = 1, kLateral = 2, kColour = 3, kCluster = 4 };
 
 // Per-pixel rays of one camera: the world direction of pixel (u, v) is a0 + u au + v av, scaled
-// so its camera-frame z is 1; the ray parameter is then the depth along the optical axis.
+// so its camera-frame z is 1; the ray parameter is then the depth along the optical axis. With a
+// lens (K.distortion, the TRUE lens the camera renders with) the direction is R (x, y, 1), (x, y)
+// the pixel's undistorted normalised coordinates from a per-pixel table built once.
 struct RayGrid {
   Eigen::Vector3d origin, a0, au, av;
   Eigen::Matrix3d R;  // camera -> world rotation
   Intrinsics K;
+  std::vector<Eigen::Vector2d> n;  // per pixel (row-major), with a lens only
+  double r2_max = kInf;            // with a lens: points with larger (x^2 + y^2) project outside
 
   RayGrid() = default;
   RayGrid(const RigidTransform& camera_to_world, const Intrinsics& k) : R(camera_to_world.R), K(k) {
@@ -41,9 +45,61 @@ struct RayGrid {
     au = R.col(0) / k.fx;
     av = R.col(1) / k.fy;
     a0 = R.col(2) - k.cx * au - k.cy * av;
+    if (!k.distorted()) return;
+    int bad_u = 0, bad_v = 0;
+    if (!k.lens_invertible(&bad_u, &bad_v))
+      throw std::invalid_argument("MultiKinectSimulator: the lens distortion cannot be inverted at pixel (" +
+                                  std::to_string(bad_u) + ", " + std::to_string(bad_v) +
+                                  ") (it folds within the image)");
+    n.resize(static_cast<std::size_t>(k.width) * k.height);
+    double r2 = 0.0;
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u) {
+        bool converged = false;
+        const Eigen::Vector2d q = k.ray(u, v, &converged);
+        if (!converged)
+          throw std::invalid_argument("MultiKinectSimulator: the lens distortion cannot be inverted at pixel (" +
+                                      std::to_string(u) + ", " + std::to_string(v) + ")");
+        n[static_cast<std::size_t>(v) * k.width + u] = q;
+        if (u == 0 || v == 0 || u == k.width - 1 || v == k.height - 1) r2 = std::max(r2, q.squaredNorm());
+      }
+    r2_max = 1.21 * r2;  // the image border's largest radius with a 10 % margin
   }
-  Eigen::Vector3d dir(double u, double v) const { return a0 + u * au + v * av; }
+  bool lens() const { return !n.empty(); }
+  // Direction of the integer pixel (u, v).
+  Eigen::Vector3d dir(int u, int v) const {
+    if (!lens()) return a0 + double(u) * au + double(v) * av;
+    const Eigen::Vector2d& q = n[static_cast<std::size_t>(v) * K.width + u];
+    return R.col(0) * q.x() + R.col(1) * q.y() + R.col(2);
+  }
   Eigen::Vector3d to_camera(const Eigen::Vector3d& p) const { return R.transpose() * (p - origin); }
+  // Pixel of a camera-frame point with z > 0 through the lens; false (and no pixel) where a lens
+  // cannot bring it into the image (beyond r2_max).
+  bool project(const Eigen::Vector3d& q, Eigen::Vector2d* px) const {
+    if (lens() && (q.x() * q.x() + q.y() * q.y()) > r2_max * q.z() * q.z()) return false;
+    *px = K.project(q);
+    return true;
+  }
+};
+
+// The directions of a RayGrid's pixels in another frame (the robot's): M (camera -> that
+// frame) applied to the camera-frame ray; the same floats as the world rays for a pinhole grid.
+struct FrameRays {
+  Eigen::Vector3d b0, bu, bv;  // pinhole: b0 + u bu + v bv
+  Eigen::Matrix3d M;           // lens: M (x, y, 1)
+  const RayGrid* g = nullptr;
+
+  FrameRays(const RayGrid& grid, const Eigen::Matrix3d& world_to_frame)
+      : b0(world_to_frame * grid.a0),
+        bu(world_to_frame * grid.au),
+        bv(world_to_frame * grid.av),
+        M(world_to_frame * grid.R),
+        g(&grid) {}
+  Eigen::Vector3d dir(int u, int v) const {
+    if (!g->lens()) return b0 + u * bu + v * bv;
+    const Eigen::Vector2d& q = g->n[static_cast<std::size_t>(v) * g->K.width + u];
+    return M.col(0) * q.x() + M.col(1) * q.y() + M.col(2);
+  }
 };
 
 struct SurfaceHit {
@@ -222,8 +278,12 @@ MultiKinectSimulator::MultiKinectSimulator(SimConfig config, std::vector<CameraS
                                   "' sim.depth_bias has more than 4 coefficients");
     auto st = std::make_unique<CameraState>();
     CameraState& s = *st;
-    s.ir = RayGrid(cam.sim.true_camera_to_world, cam.ir);
-    s.rgb = RayGrid(cam.sim.true_camera_to_world * cam.ir_to_rgb.inverse(), cam.rgb);
+    // The true lenses: sim.ir_distortion / rgb_distortion where given, else the rig's.
+    Intrinsics ir_lens = cam.ir, rgb_lens = cam.rgb;
+    if (cam.sim.ir_distortion) ir_lens.distortion = *cam.sim.ir_distortion;
+    if (cam.sim.rgb_distortion) rgb_lens.distortion = *cam.sim.rgb_distortion;
+    s.ir = RayGrid(cam.sim.true_camera_to_world, ir_lens);
+    s.rgb = RayGrid(cam.sim.true_camera_to_world * cam.ir_to_rgb.inverse(), rgb_lens);
     s.projector = cam.sim.true_camera_to_world.apply(Eigen::Vector3d(cam.disparity.baseline, 0, 0));
     s.w = cam.ir.width;
     s.h = cam.ir.height;
@@ -323,7 +383,8 @@ MultiKinectSimulator::MultiKinectSimulator(SimConfig config, std::vector<CameraS
           const CameraState& o = *states_[j];
           const Eigen::Vector3d q = o.ir.to_camera(p);
           if (q.z() < config_.range_min || q.z() > config_.range_max) continue;
-          const Eigen::Vector2d px = o.ir.K.project(q);
+          Eigen::Vector2d px;
+          if (!o.ir.project(q, &px)) continue;
           const long uu = std::lround(px.x()), vv = std::lround(px.y());
           if (uu < 0 || vv < 0 || uu >= o.w || vv >= o.h) continue;
           const float zo = o.z_static[static_cast<std::size_t>(vv) * o.w + uu];
@@ -357,7 +418,8 @@ bool MultiKinectSimulator::marker_visible(const GroundTruth& gt, int camera, int
   const int w = view == View::kIr ? s.w : s.rw, h = view == View::kIr ? s.h : s.rh;
   const Eigen::Vector3d qv = g.to_camera(p);
   if (qv.z() <= 0) return false;
-  const Eigen::Vector2d px = g.K.project(qv);
+  Eigen::Vector2d px;
+  if (!g.project(qv, &px)) return false;
   if (px.x() < 0 || px.y() < 0 || px.x() > w - 1 || px.y() > h - 1) return false;
   if (g.origin.z() <= p.z()) return false;  // the disc faces up
   const Eigen::Vector3d d = p - g.origin;
@@ -377,7 +439,8 @@ void MultiKinectSimulator::render(std::uint64_t tick, std::vector<SimFrame>& out
   for (int c = 0; c < n; ++c) {
     const CameraState& s = *states_[c];
     const Eigen::Vector3d q = s.ir.to_camera(gt.position);
-    const Eigen::Vector2d px = q.z() > 0 ? s.ir.K.project(q) : Eigen::Vector2d(-1, -1);
+    Eigen::Vector2d px(-1, -1);
+    if (!(q.z() > 0 && s.ir.project(q, &px))) px = Eigen::Vector2d(-1, -1);
     sees_[c] = q.z() >= config_.range_min && q.z() <= config_.range_max && px.x() >= 0 && px.y() >= 0 && px.x() < s.w &&
                px.y() < s.h;
   }
@@ -393,28 +456,43 @@ void MultiKinectSimulator::render(std::uint64_t tick, std::vector<SimFrame>& out
 namespace {
 
 // Screen bounding box of the robot (body + discs) in a camera; empty when it is behind the
-// camera, the whole image when it straddles the camera plane. *z_near: nearest corner depth.
+// camera, the whole image when it straddles the camera plane (or, with a lens, leaves the radius
+// the lens brings into the image). *z_near: nearest corner depth. With a lens the box's edges
+// project to curves: 9 points along each edge are projected besides the corners.
 cv::Rect robot_region(const RayGrid& g, int w, int h, const RobotPose& rp, double* z_near) {
   double umin = kInf, umax = -kInf, vmin = kInf, vmax = -kInf, zn = kInf;
-  int behind = 0;
-  for (int k = 0; k < 8; ++k) {
-    const Eigen::Vector3d pr((k & 1) ? rp.hi.x() : rp.lo.x(), (k & 2) ? rp.hi.y() : rp.lo.y(),
-                             (k & 4) ? rp.disc_z : rp.lo.z());
+  int behind = 0, outside = 0;
+  auto corner = [&rp](int k) {
+    return Eigen::Vector3d((k & 1) ? rp.hi.x() : rp.lo.x(), (k & 2) ? rp.hi.y() : rp.lo.y(),
+                           (k & 4) ? rp.disc_z : rp.lo.z());
+  };
+  auto add = [&](const Eigen::Vector3d& pr) {
     const Eigen::Vector3d q = g.to_camera(rp.R * pr + rp.base);
     zn = std::min(zn, q.z());
     if (q.z() < 0.05) {
       ++behind;
-      continue;
+      return;
     }
-    const Eigen::Vector2d px = g.K.project(q);
+    Eigen::Vector2d px;
+    if (!g.project(q, &px)) {
+      ++outside;
+      return;
+    }
     umin = std::min(umin, px.x());
     umax = std::max(umax, px.x());
     vmin = std::min(vmin, px.y());
     vmax = std::max(vmax, px.y());
-  }
+  };
+  for (int k = 0; k < 8; ++k) add(corner(k));
   *z_near = std::max(zn, 0.05);
   if (behind == 8) return {};
-  if (behind > 0) return {0, 0, w, h};
+  if (behind > 0 || outside > 0) return {0, 0, w, h};
+  if (g.lens())
+    for (int a = 0; a < 8; ++a)
+      for (int bit = 1; bit < 8; bit <<= 1)
+        if (!(a & bit))  // the 12 edges (a, a | bit)
+          for (int i = 1; i < 8; ++i) add(corner(a) + (corner(a | bit) - corner(a)) * (i / 8.0));
+  if (behind > 0 || outside > 0) return {0, 0, w, h};
   const int u0 = std::max(0, static_cast<int>(std::floor(umin)) - 2);
   const int v0 = std::max(0, static_cast<int>(std::floor(vmin)) - 2);
   const int u1 = std::min(w, static_cast<int>(std::ceil(umax)) + 3);
@@ -460,16 +538,18 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
     if (r.area() > 0) {
       // The shadow lies on the same rows (projector offset along x), within the largest
       // disparity difference b fx / z_near of the robot's edge.
-      const int margin = static_cast<int>(std::ceil(cameras_[c].disparity.baseline * s.ir.K.fx / z_near)) + 2;
+      // A lens magnifies locally (by less than 2 for the shipped models): twice the margin.
+      const int margin =
+          static_cast<int>(std::ceil(cameras_[c].disparity.baseline * s.ir.K.fx / z_near)) * (s.ir.lens() ? 2 : 1) + 2;
       r = cv::Rect(r.x - margin, r.y, r.width + 2 * margin, r.height) & cv::Rect(0, 0, s.w, s.h);
       const Eigen::Vector3d o = rp.to_robot(s.ir.origin);
       const Eigen::Vector3d op = rp.to_robot(s.projector);
-      const Eigen::Vector3d b0 = Rt * s.ir.a0, bu = Rt * s.ir.au, bv = Rt * s.ir.av;
+      const FrameRays rays(s.ir, Rt);  // robot frame, camera z = 1
       const std::uint8_t robot_flags = s.robot_overlap ? kOverlap : 0;
       for (int v = r.y; v < r.y + r.height; ++v)
         for (int u = r.x; u < r.x + r.width; ++u) {
           const std::size_t i = static_cast<std::size_t>(v) * s.w + u;
-          const Eigen::Vector3d d = b0 + u * bu + v * bv;  // robot frame, camera z = 1
+          const Eigen::Vector3d d = rays.dir(u, v);
           RobotPart part = RobotPart::none;
           Eigen::Vector3d nr;
           const double t = cast_robot(rp, o, d, &part, &nr);
@@ -547,14 +627,14 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
     double z_near = 1.0;
     const cv::Rect r = robot_region(s.rgb, s.rw, s.rh, rp, &z_near);
     const Eigen::Vector3d o = rp.to_robot(s.rgb.origin);
-    const Eigen::Vector3d b0v = Rt * s.rgb.a0, bu = Rt * s.rgb.au, bv = Rt * s.rgb.av;
+    const FrameRays rays(s.rgb, Rt);
     const Eigen::Vector3d light_r = rp.to_robot(config_.scene.light_position);
     const RobotGeometry& g = config_.robot;
     for (int v = r.y; v < r.y + r.height; ++v) {
       std::uint8_t* dst = f.bgr.ptr<std::uint8_t>(v);
       const std::int16_t* nz = &s.colour_pool[s.colour_offsets[v]];
       for (int u = r.x; u < r.x + r.width; ++u) {
-        const Eigen::Vector3d d = b0v + u * bu + v * bv;
+        const Eigen::Vector3d d = rays.dir(u, v);
         RobotPart part = RobotPart::none;
         Eigen::Vector3d nr;
         const double t = cast_robot(rp, o, d, &part, &nr);

@@ -6,6 +6,12 @@
 // (CV_8UC3 BGR) seen from the RGB camera's own pose, true_camera_to_world * inverse(ir_to_rgb),
 // with the RGB intrinsics.
 //
+// Lenses: each image is ray-cast through its camera's TRUE lens, sim.ir_distortion /
+// sim.rgb_distortion where given, else the rig's ir / rgb distortion (OpenCV's model,
+// camera_model.hpp): pixel (u, v) casts the ray of its undistorted normalised coordinates,
+// tabulated per pixel at construction. A rig can so render a distortion it does not tell the
+// pipeline about (tests/plugins/vision_sim/distortion_sim_test.cpp).
+//
 // Depth model (docs/algorithms.md §1-2), per IR pixel: ray-cast true depth z (along the optical axis)
 // -> z + b(z) (SensorSimulation::bias_at) -> disparity d = b f / (z + b(z)) -> d + N(0,
 // disparity_noise_px) -> raw level kd = round(doff - 8 d). The lateral error of the pattern
@@ -81,9 +87,11 @@ struct SimFrame {
 
 class MultiKinectSimulator {
  public:
-  // Renders from each camera's sim.true_camera_to_world; intrinsics from ir / rgb, raw model
-  // from disparity, noise from sim. Throws std::invalid_argument for an empty camera list, a
-  // depth_bias with more than 4 coefficients, non-positive image sizes or fps.
+  // Renders from each camera's sim.true_camera_to_world; intrinsics from ir / rgb with the true
+  // lenses (sim.ir_distortion / rgb_distortion, default the rig's), raw model from disparity,
+  // noise from sim. Throws std::invalid_argument for an empty camera list, a depth_bias with more
+  // than 4 coefficients, non-positive image sizes or fps, or a lens that cannot be inverted at
+  // some pixel.
   MultiKinectSimulator(SimConfig config, std::vector<CameraSpec> cameras);
   ~MultiKinectSimulator();
   MultiKinectSimulator(MultiKinectSimulator&&) noexcept;
