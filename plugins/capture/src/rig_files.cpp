@@ -46,8 +46,16 @@ std::map<std::string, nlohmann::json> shipped_rigs() {
   rigs["lab5"] = sim::rig_json(lab5, "lab5");
   rigs["lab6"] = sim::rig_json(with_fitted_corrections(lab6_cameras()), "lab6");
   rigs["single"] = sim::rig_json({lab5[0]}, "single");
-  const nlohmann::json tum_k = {{"width", 640},     {"height", 480},    {"fx", 517.306408},
-                                {"fy", 516.469215}, {"cx", 318.643040}, {"cy", 255.313989}};
+  // TUM's published freiburg1 RGB calibration (ROS format, d0..d4 = k1, k2, p1, p2, k3); fr1
+  // depth is registered to the RGB image, so the depth grid has the same lens.
+  const nlohmann::json tum_k = {
+      {"width", 640},
+      {"height", 480},
+      {"fx", 517.306408},
+      {"fy", 516.469215},
+      {"cx", 318.643040},
+      {"cy", 255.313989},
+      {"distortion", {{"k1", 0.262383}, {"k2", -0.953104}, {"p1", -0.005358}, {"p2", 0.002628}, {"k3", 1.163314}}}};
   const nlohmann::json identity = {{"R", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, {"T", {0, 0, 0}}};
   rigs["tum_fr1"] = {{"name", "tum_fr1"},
                      {"cameras",

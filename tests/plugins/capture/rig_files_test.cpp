@@ -51,9 +51,40 @@ TEST(RigFiles, AllParseWithTheExpectedCameras) {
     EXPECT_EQ(k->fy, 516.469215);
     EXPECT_EQ(k->cx, 318.643040);
     EXPECT_EQ(k->cy, 255.313989);
+    // TUM's published fr1 lens (d0..d4), on the RGB grid the depth is registered to.
+    EXPECT_EQ(k->distortion, (Distortion{0.262383, -0.953104, -0.005358, 0.002628, 1.163314}));
   }
+  // The simulated Kinects are pinhole cameras: their rigs carry no distortion field at all.
+  for (const Rig* r : {&lab5, &lab6, &single})
+    for (const CameraSpec& c : r->cameras) {
+      EXPECT_FALSE(c.ir.distorted()) << c.id;
+      EXPECT_FALSE(c.rgb.distorted()) << c.id;
+      EXPECT_FALSE(c.sim.ir_distortion || c.sim.rgb_distortion) << c.id;
+    }
+  for (const char* name : {"lab5", "lab6", "single"})
+    EXPECT_EQ(read(name).dump().find("distortion"), std::string::npos) << name;
   EXPECT_EQ(t.ir_to_rgb.R, Eigen::Matrix3d::Identity());
   EXPECT_EQ(t.camera_to_world.T, Eigen::Vector3d::Zero());
+}
+
+TEST(RigFiles, RigJsonWritesLensesOnlyWhereThereAreAndTheyReadBack) {
+  auto cams = sim::default_lab_cameras();
+  EXPECT_FALSE(sim::rig_json(cams)["cameras"][0]["ir"].contains("distortion"));
+  EXPECT_FALSE(sim::rig_json(cams)["cameras"][0]["simulation"].contains("ir_distortion"));
+  cams[1].rgb.distortion = {0.1, -0.2, 0.001, -0.002, 0.05};
+  cams[3].sim.ir_distortion = Distortion{0.2, 0.0, 0.0, 0.0, 0.0};
+  cams[3].sim.rgb_distortion = Distortion{};
+  const nlohmann::json j = sim::rig_json(cams);
+  EXPECT_EQ(j["cameras"][1]["rgb"]["distortion"],
+            nlohmann::json({{"k1", 0.1}, {"k2", -0.2}, {"p1", 0.001}, {"p2", -0.002}, {"k3", 0.05}}));
+  EXPECT_FALSE(j["cameras"][1]["ir"].contains("distortion"));
+  const Rig rig = parse_rig(j, "lab.json");
+  EXPECT_EQ(rig.cameras[1].rgb.distortion, cams[1].rgb.distortion);
+  EXPECT_TRUE(rig.cameras[1].ir.distortion.none());
+  ASSERT_TRUE(rig.cameras[3].sim.ir_distortion && rig.cameras[3].sim.rgb_distortion);
+  EXPECT_EQ(*rig.cameras[3].sim.ir_distortion, (Distortion{0.2, 0.0, 0.0, 0.0, 0.0}));
+  EXPECT_TRUE(rig.cameras[3].sim.rgb_distortion->none());  // rendered pinhole, written anyway
+  EXPECT_FALSE(rig.cameras[0].sim.ir_distortion);
 }
 
 }  // namespace

@@ -28,8 +28,15 @@ nlohmann::json transform_json(const RigidTransform& t) {
   return {{"R", matrix_json(t.R)}, {"T", {t.T.x(), t.T.y(), t.T.z()}}};
 }
 
+nlohmann::json distortion_json(const Distortion& d) {
+  return {{"k1", d.k1}, {"k2", d.k2}, {"p1", d.p1}, {"p2", d.p2}, {"k3", d.k3}};
+}
+
+// The distortion only where there is one, so pinhole rigs read as before.
 nlohmann::json intrinsics_json(const Intrinsics& k) {
-  return {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
+  nlohmann::json j = {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
+  if (k.distorted()) j["distortion"] = distortion_json(k.distortion);
+  return j;
 }
 
 }  // namespace
@@ -110,6 +117,9 @@ nlohmann::json rig_json(const std::vector<CameraSpec>& cameras, const std::strin
           {"colour_noise", c.sim.colour_noise},
           {"seed_offset", c.sim.seed_offset}}},
     });
+    nlohmann::json& sim = cams.back()["simulation"];
+    if (c.sim.ir_distortion) sim["ir_distortion"] = distortion_json(*c.sim.ir_distortion);
+    if (c.sim.rgb_distortion) sim["rgb_distortion"] = distortion_json(*c.sim.rgb_distortion);
   }
   return {{"name", name}, {"room", {{"size", {room_size.x(), room_size.y(), room_size.z()}}}}, {"cameras", cams}};
 }
