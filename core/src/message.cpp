@@ -233,8 +233,22 @@ std::shared_ptr<Message> TrackEstimate::read_payload(BinaryReader& r) {
   return e;
 }
 
+const char* to_string(TrackStatus s) {
+  switch (s) {
+    case TrackStatus::kMeasured:
+      return "measured";
+    case TrackStatus::kCoasting:
+      return "coasting";
+    case TrackStatus::kLost:
+      break;
+  }
+  return "lost";
+}
+
 void FusedEstimate::write_payload(BinaryWriter& w) const {
   w.put<std::uint8_t>(valid);
+  w.put<std::uint8_t>(static_cast<std::uint8_t>(status));
+  w.put<double>(coast_s);
   put_vec3(w, position);
   w.put_matrix(P);
   w.put_matrix(orientation.coeffs());
@@ -246,6 +260,10 @@ void FusedEstimate::write_payload(BinaryWriter& w) const {
 std::shared_ptr<Message> FusedEstimate::read_payload(BinaryReader& r) {
   auto f = std::make_shared<FusedEstimate>();
   f->valid = r.get<std::uint8_t>() != 0;
+  const auto status = r.get<std::uint8_t>();
+  if (status > 2) throw std::runtime_error("bad track status");
+  f->status = static_cast<TrackStatus>(status);
+  f->coast_s = r.get<double>();
   f->position = get_vec3(r);
   f->P = r.get_matrix<Eigen::Matrix3d>();
   f->orientation.coeffs() = r.get_matrix<Eigen::Vector4d>();
@@ -322,10 +340,14 @@ nlohmann::json TrackEstimate::fields() const {
   return j;
 }
 nlohmann::json FusedEstimate::fields() const {
-  nlohmann::json j = {{"valid", valid}, {"cameras_used", cameras_used}};
+  nlohmann::json j = {
+      {"valid", valid}, {"status", to_string(status)}, {"coast_s", coast_s}, {"cameras_used", cameras_used}};
   put3(j, "", position);
   j["p_xx"] = P(0, 0);
+  j["p_xy"] = P(0, 1);
+  j["p_xz"] = P(0, 2);
   j["p_yy"] = P(1, 1);
+  j["p_yz"] = P(1, 2);
   j["p_zz"] = P(2, 2);
   for (std::size_t i = 0; i < weights.size(); ++i) j["weight_" + std::to_string(i)] = weights[i];
   put_truth_fields(j, truth);

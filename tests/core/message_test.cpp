@@ -63,7 +63,15 @@ TEST(Messages, TrackAndFusedEstimatesRoundTrip) {
   f.position = {0.5, 1.5, 0.2};
   f.weights = {0.2, 0.0, 0.8};
   f.cameras_used = 2;
+  f.status = TrackStatus::kCoasting;
+  f.coast_s = 0.4;
+  f.P(0, 2) = f.P(2, 0) = 0.25;
   auto fb = round_trip(f);
+  EXPECT_EQ(fb->status, TrackStatus::kCoasting);
+  EXPECT_EQ(fb->coast_s, 0.4);
+  EXPECT_EQ(fb->P, f.P);
+  EXPECT_EQ(fb->fields()["status"], "coasting");
+  EXPECT_EQ(fb->fields()["p_xz"], 0.25);
   EXPECT_EQ(fb->weights, f.weights);
   EXPECT_EQ(fb->cameras_used, 2);
   EXPECT_EQ(fb->position, f.position);

@@ -114,10 +114,20 @@ struct RGBDFLOW_API TrackEstimate final : MessageOf<TrackEstimate> {
   nlohmann::json fields() const override;
 };
 
+// What the tracker reports at a tick.
+enum class TrackStatus : std::uint8_t {
+  kLost = 0,      // nothing reported: no camera has a track, or the coast bound was passed
+  kMeasured = 1,  // at least one fused camera measured the robot this tick
+  kCoasting = 2,  // predicted only (no camera measured); coast_s says for how long
+};
+RGBDFLOW_API const char* to_string(TrackStatus s);  // "lost", "measured", "coasting"
+
 // The fused estimate of all cameras (world frame).
 struct RGBDFLOW_API FusedEstimate final : MessageOf<FusedEstimate> {
   static constexpr const char* kTypeName = "FusedEstimate";
-  bool valid = false;  // false: no camera had an estimate
+  bool valid = false;  // the tracker reports this tick (status measured or coasting)
+  TrackStatus status = TrackStatus::kLost;
+  double coast_s = 0.0;  // s since a camera last measured the robot (0 when measured)
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Matrix3d P = Eigen::Matrix3d::Identity();
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();

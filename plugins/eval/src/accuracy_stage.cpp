@@ -18,6 +18,17 @@
 //   and a valid estimate / ticks with truth and visible_mask != 0;
 //   per camera also tracked_fraction_own_view (denominator: ticks where that camera's bit is set);
 //   fused also tracked_fraction_all = ticks with a valid fused estimate / ticks with truth.
+//   Consistency: NEES = e^T P^-1 e with P the estimate's position covariance in the world (per
+//   camera R P R^T); nees_within_95 = the fraction of the compared ticks whose NEES is within
+//   the 95% chi-square bound for 3 degrees of freedom (7.8147; a covariance that is not positive
+//   definite counts as outside); nees_mean over the ticks with a positive definite P; a covariance that is right gives
+//   about 0.95, one too small less, one too large about 1.0 (nees_mean then far below 3);
+//   tracked_fraction_consistent = ticks with the markers visible to some camera and a valid
+//   estimate whose NEES is within that bound / ticks visible.
+//   Measured and coasting ticks apart: rms_measured / ticks_measured over the ticks on which the
+//   estimate used a measurement (a camera: its own; fused: status "measured"), rms_coasting /
+//   ticks_coasting over the ticks it was a prediction only (a camera's coasting ticks count here
+//   also when camera_ticks = "measured" leaves them out of rms_overall).
 //   Quantities without ticks are null in the JSON and "-" in the table.
 // Example: {"id": "accuracy", "stage": "eval.accuracy", "params": {"label": "rf"}}
 #include <rgbdflow/messages.hpp>
@@ -25,6 +36,8 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+
+#include <Eigen/Cholesky>
 
 #include <array>
 #include <cmath>
@@ -35,9 +48,39 @@
 namespace rgbdflow::eval {
 namespace {
 
+constexpr double kChi2Dof3P95 = 7.814727903251178;
+
+struct SquaredErrors {
+  double sum_sq = 0.0;
+  std::uint64_t n = 0;
+  void add(const Eigen::Vector3d& e) {
+    sum_sq += e.squaredNorm();
+    ++n;
+  }
+};
+
 struct ErrorStats {
   std::array<double, 3> sum_sq{0, 0, 0};
   std::uint64_t n = 0;
+  SquaredErrors measured, coasting;
+  std::uint64_t nees_n = 0, nees_within = 0;  // over the compared ticks
+  std::uint64_t nees_pd = 0;                  // of which with a positive definite P
+  double nees_sum = 0.0;                      // over those
+  std::uint64_t consistent_visible = 0;       // valid, NEES within the bound, on a tick with visible_mask != 0
+
+  // NEES of error e under covariance P; false (and counted outside the bound) when P is not
+  // positive definite.
+  bool add_nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
+    const Eigen::LLT<Eigen::Matrix3d> llt(P);
+    ++nees_n;
+    if (llt.info() != Eigen::Success || !P.allFinite()) return false;
+    const double nees = e.dot(llt.solve(e));
+    nees_sum += nees;
+    ++nees_pd;
+    const bool within = nees <= kChi2Dof3P95;
+    nees_within += within;
+    return within;
+  }
   std::uint64_t tracked_visible = 0;  // valid on a tick with visible_mask != 0
   std::uint64_t tracked_own = 0;      // valid on a tick with this camera's bit set
   std::uint64_t own_visible = 0;      // ticks with this camera's bit set
@@ -105,16 +148,23 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
       if (own) ++s.own_visible;
       const auto e = io.get(estimates_, c);
       if (!e || !e->valid) continue;
+      const RigidTransform& T = rig_->cameras[c].camera_to_world;
+      const Eigen::Vector3d err = T.apply(e->x.head<3>()) - truth->position;
+      (e->measured ? s.measured : s.coasting).add(err);
       if (!measured_only_ || e->measured) {
-        const Eigen::Vector3d p = rig_->cameras[c].camera_to_world.apply(e->x.head<3>());
-        s.add(p - truth->position);
+        s.add(err);
+        const bool consistent = s.add_nees(err, T.R * e->P.topLeftCorner<3, 3>() * T.R.transpose());
+        if (visible && consistent) ++s.consistent_visible;
       }
       ++s.valid_any;
       if (visible) ++s.tracked_visible;
       if (own) ++s.tracked_own;
     }
     if (fused && fused->valid) {
-      fused_.add(fused->position - truth->position);
+      const Eigen::Vector3d err = fused->position - truth->position;
+      fused_.add(err);
+      (fused->status == TrackStatus::kCoasting ? fused_.coasting : fused_.measured).add(err);
+      if (fused_.add_nees(err, fused->P) && visible) ++fused_.consistent_visible;
       ++fused_.valid_any;
       if (visible) ++fused_.tracked_visible;
     }
@@ -160,6 +210,16 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     r["rms_overall"] = num(s.n ? s.overall() : 0);
     r["ticks_estimated"] = s.n;
     r["tracked_fraction"] = ratio(s.tracked_visible, ticks_visible_);
+    const auto rms = [](const SquaredErrors& q) {
+      return q.n > 0 ? nlohmann::json(std::sqrt(q.sum_sq / static_cast<double>(q.n))) : nlohmann::json();
+    };
+    r["rms_measured"] = rms(s.measured);
+    r["ticks_measured"] = s.measured.n;
+    r["rms_coasting"] = rms(s.coasting);
+    r["ticks_coasting"] = s.coasting.n;
+    r["nees_mean"] = s.nees_pd > 0 ? nlohmann::json(s.nees_sum / static_cast<double>(s.nees_pd)) : nlohmann::json();
+    r["nees_within_95"] = ratio(s.nees_within, s.nees_n);
+    r["tracked_fraction_consistent"] = ratio(s.consistent_visible, ticks_visible_);
     return r;
   }
 
@@ -191,6 +251,15 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
       s += ticks_visible_ > 0 ? fmt::format(" {:.3f} |", static_cast<double>(st->tracked_visible) / ticks_visible_)
                               : std::string(" - |");
     }
+    s += "\n| NEES within 95% bound |";
+    for (const ErrorStats* st : stats)
+      s += st->nees_n > 0 ? fmt::format(" {:.3f} |", static_cast<double>(st->nees_within) / st->nees_n)
+                          : std::string(" - |");
+    s += "\n| RMS coasting (ticks) |";
+    for (const ErrorStats* st : stats)
+      s += st->coasting.n > 0
+               ? fmt::format(" {:.4f} ({}) |", std::sqrt(st->coasting.sum_sq / st->coasting.n), st->coasting.n)
+               : std::string(" - |");
     s += "\n";
     s += fmt::format("\n{} ticks with ground truth, {} with the markers visible to some camera.\n", ticks_truth_,
                      ticks_visible_);

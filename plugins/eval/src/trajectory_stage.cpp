@@ -5,9 +5,12 @@
 //            ground_truth.tum  a line per tick with valid truth
 //                              (TUM format `t tx ty tz qx qy qz qw`, %.9f, t = message stamp)
 //            trajectory.csv    tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,
-//                              truth_z,error_x,error_y,error_z,weight_<camera id>...
-//                              (error = fused - truth; "nan" where a value does not exist,
-//                              which breaks the plotted lines)
+//                              truth_z,error_x,error_y,error_z,status,coast_s,p_xx,p_xy,p_xz,
+//                              p_yy,p_yz,p_zz,weight_<camera id>...
+//                              (error = fused - truth; status measured|coasting|lost and
+//                              coast_s as FusedEstimate says; p_* the fused position
+//                              covariance, m^2, world frame, "nan" when lost; "nan" where a
+//                              value does not exist, which breaks the plotted lines)
 //            cameras.dat       camera positions (camera_to_world T) and ids, for the plot
 //            trajectory.gp     the gnuplot script, run at finish when gnuplot is installed:
 //            trajectory_top.png  x-y from above: truth, fused, cameras labelled by id
@@ -120,7 +123,8 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     truth_tum_ = open_file(dir_ / "ground_truth.tum");
     csv_ = open_file(dir_ / "trajectory.csv");
     std::fprintf(csv_.get(),
-                 "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z");
+                 "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z,"
+                 "status,coast_s,p_xx,p_xy,p_xz,p_yy,p_yz,p_zz");
     for (const CameraSpec& c : rig_->cameras) std::fprintf(csv_.get(), ",weight_%s", c.id.c_str());
     std::fprintf(csv_.get(), "\n");
     File cams = open_file(dir_ / "cameras.dat");
@@ -145,6 +149,9 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     std::fprintf(c, "%llu,%.9f,%.9f,%.9f,%.9f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f",
                  static_cast<unsigned long long>(f->tick), t, f->position.x(), f->position.y(), f->position.z(),
                  f->valid ? 1 : 0, tp.x(), tp.y(), tp.z(), err.x(), err.y(), err.z());
+    const Eigen::Matrix3d P = f->valid ? f->P : Eigen::Matrix3d::Constant(std::nan(""));
+    std::fprintf(c, ",%s,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", to_string(f->status), f->coast_s, P(0, 0), P(0, 1),
+                 P(0, 2), P(1, 1), P(1, 2), P(2, 2));
     for (std::size_t i = 0; i < rig_->cameras.size(); ++i) {
       std::fprintf(c, ",%.6f", i < f->weights.size() ? f->weights[i] : 0.0);
     }

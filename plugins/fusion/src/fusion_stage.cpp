@@ -1,7 +1,10 @@
 // The adapter shared by the fusion stages; contracts in fusion_stage.hpp.
 #include "fusion_stage.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace rgbdflow::fusion {
@@ -11,6 +14,12 @@ void FusionStage::declare(StageSpec<FusionStageOptions>& s) {
   s.output(fused_, "fused", "fused position (world frame), weights per rig camera");
   s.param("hold_last", &FusionStageOptions::hold_last)
       .describe("with no camera: carry the last fused position (valid=false)");
+  s.param("max_coast_s", &FusionStageOptions::max_coast_s)
+      .minimum(0)
+      .describe("s of prediction without any camera measuring, after which the track is lost (not reported)");
+  s.param("max_sigma_m", &FusionStageOptions::max_sigma_m)
+      .exclusive_minimum(0)
+      .describe("largest position standard deviation reported while coasting, m; beyond it the track is lost");
   s.stateful();
 }
 
@@ -18,6 +27,10 @@ void FusionStage::configure(const FusionStageOptions& options, const StageContex
   rig_ = ctx.rig;
   ci_.set_rule(fixed_rule_ ? *fixed_rule_ : options.rule);
   hold_last_ = options.hold_last;
+  max_coast_s_ = options.max_coast_s;
+  max_sigma_m_ = options.max_sigma_m;
+  lost_ = true;
+  started_ = false;
   inputs_.assign(rig_->cameras.size(), CameraEstimate{});
   est_.assign(rig_->cameras.size(), nullptr);
   for (CameraEstimate& e : inputs_) {
@@ -30,6 +43,7 @@ void FusionStage::process(StageIO& io) {
   auto f = std::make_shared<FusedEstimate>();
   const std::size_t n = inputs_.size();
   auto& est = est_;
+  bool measured = false;
   for (std::size_t c = 0; c < n; ++c) {
     CameraEstimate& in = inputs_[c];
     in.valid = false;
@@ -47,10 +61,34 @@ void FusionStage::process(StageIO& io) {
     transform_to_world(T, in);            // R x + T, R P R^T
     in.K = T.R * e->K * T.R.transpose();  // K_n in the world frame
     in.distance = e->distance;            // Z_n
+    measured = measured || e->measured;
   }
   ci_.fuse(inputs_, out_);
   f->weights.assign(n, 0.0);
-  if (out_.has_estimate) {
+  if (out_.has_estimate && !started_) {  // the first estimate starts the coasting clock
+    started_ = true;
+    lost_ = false;
+    last_measured_stamp_ = f->stamp;
+  }
+  if (out_.has_estimate && measured) {
+    f->status = TrackStatus::kMeasured;
+    last_measured_stamp_ = f->stamp;
+    lost_ = false;
+  } else {
+    if (started_) f->coast_s = f->stamp - last_measured_stamp_;  // also while lost
+    if (out_.has_estimate && !lost_) {
+      const double sigma = std::sqrt(std::max(
+          0.0,
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(out_.covariance, Eigen::EigenvaluesOnly).eigenvalues()(2)));
+      if (f->coast_s > max_coast_s_ || !(sigma <= max_sigma_m_))
+        lost_ = true;
+      else
+        f->status = TrackStatus::kCoasting;
+    } else {
+      lost_ = true;
+    }
+  }
+  if (f->status != TrackStatus::kLost) {
     f->valid = true;
     f->position = out_.mean;
     f->P = out_.covariance;

@@ -12,6 +12,11 @@
 // truth and stamp of the first input that has them. No camera: valid = false, weights all 0;
 // with hold_last the position and covariance of the last valid fused estimate are carried (still
 // valid = false, so consumers can show a "last known" position), else position 0, P = I.
+// Status (FusedEstimate::status, coast_s): "measured" when a fused camera measured the robot this
+// tick; "coasting" when the cameras' tracks are predictions only, coast_s = the stamp minus the
+// stamp of the last measured tick (or of the first tick with an estimate, before any measured); "lost" (valid = false,
+// nothing reported) once coast_s exceeds max_coast_s or the largest position standard deviation (sqrt of P's largest
+// eigenvalue) exceeds max_sigma_m, and from then on until a camera measures again; also when no camera has a track.
 #pragma once
 
 #include <rgbdflow/fusion/covariance_intersection.hpp>
@@ -28,6 +33,8 @@ namespace rgbdflow::fusion {
 struct FusionStageOptions {
   WeightRule rule = WeightRule::kPKZ;  // fusion.ci only; the other stages fix their rule
   bool hold_last = false;
+  double max_coast_s = 1.0;   // s of prediction only before the track is declared lost
+  double max_sigma_m = 0.05;  // m: largest position standard deviation still reported
 };
 
 // Ports "estimates" (per camera, in) and "fused" (out) and the hold_last parameter; fusion.ci adds
@@ -50,6 +57,10 @@ class FusionStage : public StageOf<FusionStageOptions> {
   std::vector<std::shared_ptr<const TrackEstimate>> est_;  // this tick's inputs
   FusionOutput out_;
   bool hold_last_ = false;
+  double max_coast_s_ = 1.0, max_sigma_m_ = 0.05;
+  bool lost_ = true;      // declared lost, and no camera has measured since
+  bool started_ = false;  // an estimate has been seen
+  double last_measured_stamp_ = 0.0;
   bool have_last_ = false;
   Eigen::Vector3d last_position_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d last_P_ = Eigen::Matrix3d::Identity();

@@ -108,6 +108,70 @@ TEST(EvalAccuracyStage, RmsAndTrackedFractionByHand) {
   EXPECT_NE(md.str().find("| Overall (X,Y,Z) | 0.193649 | 0.200000 | 0.158114 |"), std::string::npos) << md.str();
 }
 
+TEST(EvalAccuracyStage, NeesAndMeasuredAndCoastingTicksByHand) {
+  TempDir dir;
+  StageRunner r(plugin_registry(kLib), "eval.accuracy", {{"label", "u"}}, rig2(), -1, dir.path());
+  // Fused: error 0.01 m along x on every tick. P = s^2 I gives NEES = 1e-4 / s^2:
+  //   ticks 0-5 measured, s = 0.01 -> NEES 1 (within 7.8147);
+  //   ticks 6-7 coasting, s = 0.003 -> NEES 11.11 (outside); error 0.02 on tick 7 -> NEES 44.4;
+  //   tick 8 coasting, P not positive definite -> counted outside.
+  // k1 (camera frame = world rotated): measured ticks 0-7, error (0, 0.03, 0) in the world,
+  // camera P = diag(1e-4, 4e-4, 1e-4): in the world R P R^T = diag(4e-4, 1e-4, 1e-4), so NEES =
+  // 9e-4 / 1e-4 = 9 (outside); tick 8 not measured (coasting), error 0.05.
+  const auto fused_at = [](double err, double s, TrackStatus status, std::shared_ptr<const GroundTruth> t) {
+    auto f = std::make_shared<FusedEstimate>();
+    f->valid = true;
+    f->status = status;
+    f->position = t->position + Eigen::Vector3d(err, 0, 0);
+    f->P = s * s * Eigen::Matrix3d::Identity();
+    f->truth = std::move(t);
+    return f;
+  };
+  for (int k = 0; k < 9; ++k) {
+    auto t = truth({2, 1, 0}, 0b10);
+    std::shared_ptr<FusedEstimate> f;
+    if (k < 6)
+      f = fused_at(0.01, 0.01, TrackStatus::kMeasured, t);
+    else if (k < 8)
+      f = fused_at(k == 7 ? 0.02 : 0.01, 0.003, TrackStatus::kCoasting, t);
+    else {
+      f = fused_at(0.01, 0.01, TrackStatus::kCoasting, t);
+      f->P(2, 2) = -1.0;
+    }
+    // k1 at (4,0,0) turned 90 degrees: world (2, 1 + e, 0) is camera R^T (w - T) = (1 + e, 2, 0).
+    const double e1 = k < 8 ? 0.03 : 0.05;
+    auto c1 = std::make_shared<TrackEstimate>();
+    c1->valid = true;
+    c1->measured = k < 8;
+    c1->x.head<3>() = Eigen::Vector3d(1 + e1, 2, 0);
+    c1->P.topLeftCorner<3, 3>() = Eigen::Vector3d(1e-4, 4e-4, 1e-4).asDiagonal();
+    c1->truth = t;
+    r.tick(static_cast<std::uint64_t>(k), {{f}, {est(false, Eigen::Vector3d::Zero(), t), c1}});
+  }
+  r.finish();
+  std::ifstream in(dir.path() / "accuracy_u.json");
+  const auto j = nlohmann::json::parse(in);
+  const auto& f = j.at("results").at("fused");
+  EXPECT_NEAR(f.at("nees_within_95").get<double>(), 6.0 / 9.0, 1e-12);
+  EXPECT_NEAR(f.at("nees_mean").get<double>(), (6 * 1.0 + 1e-4 / 9e-6 + 4e-4 / 9e-6) / 8.0, 1e-9);  // 8 with a P
+  EXPECT_EQ(f.at("ticks_measured"), 6);
+  EXPECT_EQ(f.at("ticks_coasting"), 3);
+  EXPECT_NEAR(f.at("rms_measured").get<double>(), 0.01, 1e-12);
+  EXPECT_NEAR(f.at("rms_coasting").get<double>(), std::sqrt((1e-4 + 4e-4 + 1e-4) / 3), 1e-12);
+  EXPECT_NEAR(f.at("tracked_fraction_consistent").get<double>(), 6.0 / 9.0, 1e-12);
+  const auto& k1 = j.at("results").at("k1");
+  EXPECT_EQ(k1.at("ticks_estimated"), 8);  // measured ticks only (the default)
+  EXPECT_NEAR(k1.at("nees_within_95").get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(k1.at("nees_mean").get<double>(), 9.0, 1e-9);
+  EXPECT_EQ(k1.at("ticks_coasting"), 1);
+  EXPECT_NEAR(k1.at("rms_coasting").get<double>(), 0.05, 1e-12);
+  EXPECT_NEAR(k1.at("rms_measured").get<double>(), 0.03, 1e-12);
+  std::ifstream md_in(dir.path() / "accuracy_u.md");
+  std::stringstream md;
+  md << md_in.rdbuf();
+  EXPECT_NE(md.str().find("| NEES within 95% bound | - | 0.000 | 0.667 |"), std::string::npos) << md.str();
+}
+
 TEST(EvalAccuracyStage, MeasuredTicksOnlyByDefaultForCameras) {
   // The same k0 track as above, but its tick-2 estimate is a prediction (no measurement): by
   // default per-camera errors count measured ticks only, so raw and filtered rows compare alike.

@@ -58,6 +58,9 @@ TEST(EvalTrajectoryStage, WritesTumCsvAndPlots) {
     f->stamp = t;
     f->truth = truth;
     f->valid = k % 50 < 40;  // gaps
+    f->status = !f->valid ? TrackStatus::kLost : k % 50 < 30 ? TrackStatus::kMeasured : TrackStatus::kCoasting;
+    f->coast_s = f->status == TrackStatus::kCoasting ? (k % 50 - 29) / 30.0 : 0.0;
+    f->P << 1e-4, 2e-6, 3e-6, 2e-6, 4e-4, 5e-6, 3e-6, 5e-6, 9e-4;
     f->position = truth->position + Eigen::Vector3d(0.03 * std::sin(7 * a), 0.02 * std::cos(5 * a), 0.01);
     f->orientation = truth->orientation;
     f->weights = {0.25, 0.75};
@@ -89,9 +92,29 @@ TEST(EvalTrajectoryStage, WritesTumCsvAndPlots) {
   std::getline(csv, header);
   EXPECT_EQ(header,
             "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z,"
-            "weight_k0,weight_k1");
+            "status,coast_s,p_xx,p_xy,p_xz,p_yy,p_yz,p_zz,weight_k0,weight_k1");
   int rows = 0;
-  while (std::getline(csv, line)) ++rows;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 22u) << line;
+    const int k = rows % 50;
+    const char* status = k >= 40 ? "lost" : k < 30 ? "measured" : "coasting";
+    EXPECT_EQ(f[12], status) << line;
+    if (k == 35) EXPECT_NEAR(std::stod(f[13]), 6 / 30.0, 1e-6);
+    if (k < 40) {
+      EXPECT_DOUBLE_EQ(std::stod(f[14]), 1e-4);
+      EXPECT_DOUBLE_EQ(std::stod(f[15]), 2e-6);
+      EXPECT_DOUBLE_EQ(std::stod(f[16]), 3e-6);
+      EXPECT_DOUBLE_EQ(std::stod(f[17]), 4e-4);
+      EXPECT_DOUBLE_EQ(std::stod(f[18]), 5e-6);
+      EXPECT_DOUBLE_EQ(std::stod(f[19]), 9e-4);
+    } else {
+      EXPECT_EQ(f[14], "nan") << line;
+    }
+    ++rows;
+  }
   EXPECT_EQ(rows, n);
   EXPECT_TRUE(std::filesystem::exists(dir.path() / "trajectory.gp"));
 

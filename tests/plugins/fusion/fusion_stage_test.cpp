@@ -26,6 +26,7 @@ std::shared_ptr<TrackEstimate> estimate(const Eigen::Vector3d& x, const Eigen::V
                                         std::shared_ptr<const GroundTruth> truth = nullptr) {
   auto e = std::make_shared<TrackEstimate>();
   e->valid = true;
+  e->measured = true;  // a filter's output on a tick it measured
   e->x.head<3>() = x;
   e->P.setIdentity();
   e->P.topLeftCorner<3, 3>() = pdiag.asDiagonal();
@@ -126,6 +127,46 @@ TEST(FusionCiStage, NoCameraGivesInvalidAndHoldLastCarriesThePosition) {
   EXPECT_FALSE(f->valid);
   EXPECT_TRUE(f->position.isApprox(first));
   EXPECT_NEAR(f->position.x(), 1.85392169, 1e-8);
+}
+
+// One estimate from k0 (the others have none) at `stamp`, measured or not, position sigma s.
+std::vector<std::vector<MessagePtr>> one_estimate(double stamp, bool measured, double s) {
+  auto e = estimate({1, 2, 3}, Eigen::Vector3d::Constant(s * s), 3.7);
+  e->stamp = stamp;
+  e->measured = measured;
+  return {{e, std::make_shared<TrackEstimate>(), std::make_shared<TrackEstimate>()}};
+}
+
+TEST(FusionCiStage, CoastingIsReportedUntilMaxCoastThenLostUntilAMeasurement) {
+  StageRunner r(plugin_registry(kLib), "fusion.ci", {{"max_coast_s", 0.5}, {"max_sigma_m", 1.0}}, rig3());
+  auto f = fused(r.tick(0, one_estimate(10.0, true, 0.01)));
+  EXPECT_TRUE(f->valid);
+  EXPECT_EQ(f->status, TrackStatus::kMeasured);
+  EXPECT_EQ(f->coast_s, 0.0);
+  for (const auto& [tick, stamp] : std::vector<std::pair<int, double>>{{1, 10.2}, {2, 10.5}}) {
+    f = fused(r.tick(static_cast<std::uint64_t>(tick), one_estimate(stamp, false, 0.01)));
+    EXPECT_TRUE(f->valid) << tick;
+    EXPECT_EQ(f->status, TrackStatus::kCoasting);
+    EXPECT_NEAR(f->coast_s, stamp - 10.0, 1e-12);
+  }
+  f = fused(r.tick(3, one_estimate(10.6, false, 0.01)));  // 0.6 s > max_coast_s
+  EXPECT_FALSE(f->valid);
+  EXPECT_EQ(f->status, TrackStatus::kLost);
+  f = fused(r.tick(4, one_estimate(10.7, false, 0.01)));  // still predicted: stays lost
+  EXPECT_FALSE(f->valid);
+  f = fused(r.tick(5, one_estimate(10.8, true, 0.01)));  // a camera measures again
+  EXPECT_TRUE(f->valid);
+  EXPECT_EQ(f->status, TrackStatus::kMeasured);
+}
+
+TEST(FusionCiStage, LostWhenThePositionSigmaPassesMaxSigma) {
+  StageRunner r(plugin_registry(kLib), "fusion.ci", {{"max_coast_s", 10.0}, {"max_sigma_m", 0.05}}, rig3());
+  EXPECT_TRUE(fused(r.tick(0, one_estimate(1.0, true, 0.01)))->valid);
+  auto f = fused(r.tick(1, one_estimate(1.1, false, 0.049)));
+  EXPECT_EQ(f->status, TrackStatus::kCoasting);
+  f = fused(r.tick(2, one_estimate(1.2, false, 0.051)));
+  EXPECT_EQ(f->status, TrackStatus::kLost);
+  EXPECT_FALSE(f->valid);
 }
 
 TEST(FusionCiStage, UnknownRuleIsRejected) {
