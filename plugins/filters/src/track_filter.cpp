@@ -25,17 +25,21 @@ TrackFilter::TrackFilter(const TrackFilterConfig& config) : c_(config), y_(3) {
   if (c_.max_coast < 0) bad("max_coast must be >= 0");
   if (!(c_.gate >= 0)) bad("gate must be >= 0");
   if (!(c_.noise_update_ratio == 0 || c_.noise_update_ratio > 1)) bad("noise_update_ratio must be 0 or > 1");
-  model_ = make_constant_velocity_model(c_.dt, c_.accel_psd, 1.0);  // R is set per build()
+  if (!(c_.init_acceleration_sigma > 0)) bad("init_acceleration_sigma must be > 0");
+  const double psd = c_.motion_model == MotionModelKind::kConstantAcceleration ? c_.jerk_psd : c_.accel_psd;
+  model_ = make_motion_model(c_.motion_model, c_.dt, psd, 1.0);  // R is set per build()
+  n_ = model_.state_size();
   F_ = model_.F;
   Q_ = model_.Q;
-  Finv_ = Matrix6d::Identity();
-  Finv_.block<3, 3>(0, 3) = -c_.dt * Eigen::Matrix3d::Identity();
+  Finv_ = model_.Finv;
+  xs_ = Eigen::VectorXd::Zero(n_);
+  xt_ = Eigen::VectorXd::Zero(n_);
+  Ps_ = Eigen::MatrixXd::Identity(n_, n_);
+  Pt_ = Eigen::MatrixXd::Identity(n_, n_);
   // Build once so that a configuration the filters reject fails here, not at the first tick.
   if (c_.kind != FilterKind::kNone) {
-    Vector6d x = Vector6d::Zero();
-    x(2) = 2.0;
-    Matrix6d P = Matrix6d::Identity();
-    build(x, P, nullptr, x.head<3>());
+    xs_(2) = 2.0;
+    build(xs_, Ps_, nullptr, xs_.head<3>());
     kf_.reset();
     rf_.reset();
   }
@@ -57,7 +61,8 @@ Eigen::Matrix3d TrackFilter::measurement_noise(const Eigen::Vector3d& p) const {
   return sl * sl * I + (sa * sa - sl * sl) * u * u.transpose();
 }
 
-void TrackFilter::build(const Vector6d& x, const Matrix6d& P, const Eigen::MatrixXd* pt, const Eigen::Vector3d& p) {
+void TrackFilter::build(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd* pt,
+                        const Eigen::Vector3d& p) {
   R_ = measurement_noise(p);
   // The axial sigma in use decides when the depth model asks for a rebuild.
   const double z = std::abs(p.z());
@@ -76,28 +81,29 @@ void TrackFilter::build(const Vector6d& x, const Matrix6d& P, const Eigen::Matri
 }
 
 void TrackFilter::start(const Eigen::Vector3d& p) {
-  Vector6d x = Vector6d::Zero();
-  x.head<3>() = p;
-  Matrix6d P = Matrix6d::Zero();
-  P.topLeftCorner<3, 3>().diagonal().setConstant(c_.init_position_sigma * c_.init_position_sigma);
-  P.bottomRightCorner<3, 3>().diagonal().setConstant(c_.init_velocity_sigma * c_.init_velocity_sigma);
-  build(x, P, nullptr, p);
+  xs_.setZero();
+  xs_.head<3>() = p;
+  Ps_.setZero();
+  Ps_.topLeftCorner<3, 3>().diagonal().setConstant(c_.init_position_sigma * c_.init_position_sigma);
+  Ps_.block<3, 3>(3, 3).diagonal().setConstant(c_.init_velocity_sigma * c_.init_velocity_sigma);
+  if (n_ == 9) Ps_.block<3, 3>(6, 6).diagonal().setConstant(c_.init_acceleration_sigma * c_.init_acceleration_sigma);
+  build(xs_, Ps_, nullptr, p);
   tracking_ = true;
   coast_ = 0;
   out_.valid = true;
   out_.measured = true;
   out_.initialised = true;
-  out_.x = x;
-  out_.P = P;
+  out_.x = xs_.head<6>();
+  out_.P = Ps_.topLeftCorner<6, 6>();
 }
 
-void TrackFilter::prior(Vector6d& x, Matrix6d& P) const {
+void TrackFilter::prior() {
   if (kf_) {
-    x = kf_->state();
-    P = kf_->covariance();
+    xs_ = kf_->state();
+    Ps_ = kf_->covariance();
   } else {
-    x = rf_->state();
-    P = rf_->covariance();
+    xs_ = rf_->state();
+    Ps_ = rf_->covariance();
   }
 }
 
@@ -114,21 +120,23 @@ void TrackFilter::note_rf_status() {
 
 void TrackFilter::emit_current() {
   out_.valid = true;
+  prior();  // KF: x_{k|k}, P_{k|k}; RF: x_{k+1|k}, P
   if (kf_) {
-    out_.x = kf_->state();
-    out_.P = kf_->covariance();
     if (c_.output_predicted) {
-      out_.x = F_ * out_.x;                        // x_{k+1|k} = F x_{k|k}
-      out_.P = F_ * out_.P * F_.transpose() + Q_;  // P_{k+1|k} = F P F^T + Q
+      xt_.noalias() = F_ * xs_;  // x_{k+1|k} = F x_{k|k}
+      xs_ = xt_;
+      Pt_.noalias() = F_ * Ps_;  // P_{k+1|k} = F P F^T + Q
+      Ps_.noalias() = Pt_ * F_.transpose();
+      Ps_ += Q_;
     }
-  } else {
-    out_.x = rf_->state();  // x_{k+1|k}
-    out_.P = rf_->covariance();
-    if (!c_.output_predicted) {
-      out_.x = Finv_ * out_.x;                      // x_{k|k} = F^-1 x_{k+1|k}
-      out_.P = Finv_ * out_.P * Finv_.transpose();  // F^-1 P F^-T
-    }
+  } else if (!c_.output_predicted) {
+    xt_.noalias() = Finv_ * xs_;  // x_{k|k} = F^-1 x_{k+1|k}
+    xs_ = xt_;
+    Pt_.noalias() = Finv_ * Ps_;  // F^-1 P F^-T
+    Ps_.noalias() = Pt_ * Finv_.transpose();
   }
+  out_.x = xs_.head<6>();
+  out_.P = Ps_.topLeftCorner<6, 6>();
 }
 
 const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
@@ -158,12 +166,10 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
   if (measurement != nullptr) {
     const Eigen::Vector3d& p = *measurement;
     if (kf_) kf_->predict();  // x_{k|k-1}; the RF state already is
-    Vector6d x;
-    Matrix6d P;
-    prior(x, P);
+    prior();
     if (c_.gate > 0) {
-      const Eigen::Vector3d nu = p - x.head<3>();
-      const Eigen::Matrix3d S = P.topLeftCorner<3, 3>() + measurement_noise(p);
+      const Eigen::Vector3d nu = p - xs_.head<3>();
+      const Eigen::Matrix3d S = Ps_.topLeftCorner<3, 3>() + measurement_noise(p);
       const double d2 = nu.dot(S.ldlt().solve(nu));
       if (!(d2 <= c_.gate * c_.gate)) {
         ++gate_resets_;
@@ -180,9 +186,9 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
         ++rebuilds_;
         if (rf_) {
           const Eigen::MatrixXd pt = rf_->pt();
-          build(x, P, &pt, p);
+          build(xs_, Ps_, &pt, p);
         } else {
-          build(x, P, nullptr, p);
+          build(xs_, Ps_, nullptr, p);
         }
       }
     }

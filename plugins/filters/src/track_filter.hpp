@@ -2,8 +2,12 @@
 // stages filters.robust_hinf, filters.kalman and filters.none, and of the tuning search
 // (tuning.hpp). Camera frame, metres, seconds.
 //
-// Model: the paper's constant-velocity model (eqs. 16-21, make_constant_velocity_model) with
-// dt = 1 / fps and acceleration noise of spectral density accel_psd (m^2/s^3).
+// Model (motion_model, motion_model.hpp), dt = 1 / fps:
+//   kConstantVelocity (default): the paper's constant-velocity model (eqs. 16-21), state
+//     [p v] (6), acceleration noise of spectral density accel_psd (m^2/s^3);
+//   kConstantAcceleration: state [p v a] (9), jerk noise of spectral density jerk_psd (m^2/s^5).
+// Whatever the model, the output is the position/velocity part: TrackOutput x = [p v] (6) and P
+// its 6 x 6 block of the state covariance.
 //
 // Measurement noise R (3 x 3, camera frame), for a measured point p at depth z = p.z:
 //   depth model (noise = kDepth):
@@ -21,7 +25,8 @@
 //
 // Track life:
 //   - no track: a measurement initialises x = [p, 0], P = diag(sp^2 I3, sv^2 I3)
-//     (init_position_sigma, init_velocity_sigma); that tick's output is this state.
+//     (init_position_sigma, init_velocity_sigma; the constant-acceleration model adds a = 0 and
+//     sa^2 I3, init_acceleration_sigma); that tick's output is this state.
 //   - with a track, measurement y at tick k: the prior x_{k|k-1}, P_{k|k-1} gives the innovation
 //     nu = y - H x and S = H P H^T + R; sqrt(nu^T S^-1 nu) > gate (gate > 0) resets the track to
 //     y (counted in resets()): the robot was re-acquired elsewhere. Otherwise the filter updates.
@@ -30,8 +35,9 @@
 // Outputs at tick k ("current", the default): the estimate of the state AT tick k.
 //   KF: the filtered x_{k|k}, P_{k|k} (the prediction x_{k|k-1} while coasting).
 //   RF: the library filter is a one-step predictor (after y_k its state is x_{k+1|k}), so the
-//       current estimate is F^-1 x_{k+1|k}, with covariance F^-1 P F^-T (for the CV model
-//       F^-1 = [[I, -dt I], [0, I]]: the prediction stepped back by one tick).
+//       current estimate is F^-1 x_{k+1|k}, with covariance F^-1 P F^-T (F^-1 = F(-dt): for the
+//       CV model [[I, -dt I], [0, I]], for the CA model [[I, -dt I, dt^2/2 I], [0, I, -dt I],
+//       [0, 0, I]]: the prediction stepped back by one tick).
 //   output_predicted = true gives the one-step prediction instead: RF its raw state x_{k+1|k},
 //   P; KF F x_{k|k}, F P F^T + Q.
 //   none: x = [y, 0], P = blockdiag(R, sv^2 I3), valid only on ticks with a measurement.
@@ -57,19 +63,22 @@ enum class NoiseModel { kDepth, kFixed };
 struct TrackFilterConfig {
   FilterKind kind = FilterKind::kRobustHinf;
   double dt = 1.0 / 30.0;  // s
-  double accel_psd = 0.5;  // m^2/s^3
+  MotionModelKind motion_model = MotionModelKind::kConstantVelocity;
+  double accel_psd = 0.5;  // m^2/s^3, constant-velocity model
+  double jerk_psd = 1.0;   // m^2/s^5, constant-acceleration model
   NoiseModel noise = NoiseModel::kDepth;
-  double measurement_sigma = 0.01;      // m, fixed model
-  double measurement_scale = 1.0;       // multiplies both models' sigmas (tuned)
-  double axial_coefficient = 1.425e-3;  // 1/m: sigma_axial = c z^2
-  double lateral_px = 0.5;              // px
-  double focal_px = 580.0;              // px (the camera's IR fx)
-  double sigma_floor = 0.002;           // m
-  double noise_update_ratio = 1.5;      // rebuild threshold on sigma_axial; 0 = never
-  double init_position_sigma = 0.05;    // m
-  double init_velocity_sigma = 0.5;     // m/s
-  int max_coast = 60;                   // ticks
-  double gate = 8.0;                    // Mahalanobis distance; 0 = off
+  double measurement_sigma = 0.01;       // m, fixed model
+  double measurement_scale = 1.0;        // multiplies both models' sigmas (tuned)
+  double axial_coefficient = 1.425e-3;   // 1/m: sigma_axial = c z^2
+  double lateral_px = 0.5;               // px
+  double focal_px = 580.0;               // px (the camera's IR fx)
+  double sigma_floor = 0.002;            // m
+  double noise_update_ratio = 1.5;       // rebuild threshold on sigma_axial; 0 = never
+  double init_position_sigma = 0.05;     // m
+  double init_velocity_sigma = 0.5;      // m/s
+  double init_acceleration_sigma = 0.5;  // m/s^2, constant-acceleration model
+  int max_coast = 60;                    // ticks
+  double gate = 8.0;                     // Mahalanobis distance; 0 = off
   bool output_predicted = false;
   RobustHinfTuning rf;  // theta, alpha, n, m1, ... (robust filter only)
 };
@@ -77,8 +86,8 @@ struct TrackFilterConfig {
 struct TrackOutput {
   bool valid = false;
   bool measured = false;
-  bool initialised = false;  // this tick (re)started the track
-  Vector6d x = Vector6d::Zero();
+  bool initialised = false;       // this tick (re)started the track
+  Vector6d x = Vector6d::Zero();  // [p v], whatever the model
   Matrix6d P = Matrix6d::Identity();
 };
 
@@ -95,6 +104,7 @@ class TrackFilter {
   Eigen::Matrix3d measurement_noise(const Eigen::Vector3d& p) const;
 
   const TrackOutput& output() const { return out_; }
+  int state_size() const { return n_; }  // of the motion model: 6 or 9
   std::uint64_t ticks() const { return ticks_; }
   std::uint64_t gate_resets() const { return gate_resets_; }
   std::uint64_t coast_drops() const { return coast_drops_; }
@@ -109,14 +119,19 @@ class TrackFilter {
 
  private:
   void start(const Eigen::Vector3d& p);
-  void build(const Vector6d& x, const Matrix6d& P, const Eigen::MatrixXd* pt, const Eigen::Vector3d& p);
-  void prior(Vector6d& x, Matrix6d& P) const;
+  void build(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd* pt, const Eigen::Vector3d& p);
+  void prior();  // xs_, Ps_ = the filter's state and covariance
   void note_rf_status();
   void emit_current();
 
   TrackFilterConfig c_;
-  ConstantVelocityModel model_;
-  Matrix6d F_, Finv_, Q_;
+  MotionModel model_;
+  int n_ = 6;
+  Eigen::MatrixXd F_, Finv_, Q_;
+  // Workspace of the state size, allocated at construction: the full state, its covariance and
+  // a product.
+  Eigen::VectorXd xs_, xt_;
+  Eigen::MatrixXd Ps_, Pt_;
   std::unique_ptr<KalmanFilter> kf_;
   std::unique_ptr<RobustHinfFilter> rf_;
   bool tracking_ = false;

@@ -32,9 +32,22 @@ void TrackStage::declare(StageSpec<TrackStageOptions>& s) {
       .describe("initial velocity sigma, m/s (filters.none: P's velocity block)");
   if (kind_ == FilterKind::kNone) return;
   s.param("fps", &O::fps).exclusive_minimum(0).describe("tick rate, Hz (dt = 1/fps)");
+  s.choice("motion_model",
+           Choices<MotionModelKind>{{"constant_velocity", MotionModelKind::kConstantVelocity},
+                                    {"constant_acceleration", MotionModelKind::kConstantAcceleration}},
+           &O::motion_model)
+      .describe(
+          "motion model: constant velocity (state [p v], the paper's) or constant acceleration (state [p v a]); "
+          "the estimate is [p v] either way");
   s.param("accel_psd", &O::accel_psd)
       .minimum(0)
-      .describe("acceleration noise spectral density q, m^2/s^3 (Q of the CV model)");
+      .describe("constant velocity: acceleration noise spectral density q, m^2/s^3 (Q of the CV model)");
+  s.param("jerk_psd", &O::jerk_psd)
+      .minimum(0)
+      .describe("constant acceleration: jerk noise spectral density q, m^2/s^5 (Q of the CA model)");
+  s.param("init_acceleration_sigma", &O::init_acceleration_sigma)
+      .exclusive_minimum(0)
+      .describe("constant acceleration: initial acceleration sigma, m/s^2");
   s.param("noise_update_ratio", &O::noise_update_ratio)
       .minimum(0)
       .describe(

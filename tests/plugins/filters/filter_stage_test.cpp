@@ -136,6 +136,102 @@ TEST(FilterKalmanStage, MatchesAKalmanFilterWrittenFromTheEquations) {
   }
 }
 
+// A 9-state constant-acceleration KF written from the textbook equations, F and Q per axis by hand
+// (white jerk of density q).
+struct ReferenceKfCa {
+  Eigen::Matrix<double, 9, 9> F, Q, P;
+  Eigen::Matrix<double, 9, 1> x;
+  Eigen::Matrix3d R;
+  ReferenceKfCa(double q, double sigma, const Eigen::Vector3d& p0, double sp, double sv, double sa) {
+    const double T = kDt;
+    F.setIdentity();
+    Q.setZero();
+    for (int i = 0; i < 3; ++i) {
+      F(i, i + 3) = T;
+      F(i, i + 6) = T * T / 2;
+      F(i + 3, i + 6) = T;
+      Q(i, i) = q * std::pow(T, 5) / 20;
+      Q(i, i + 3) = Q(i + 3, i) = q * std::pow(T, 4) / 8;
+      Q(i, i + 6) = Q(i + 6, i) = q * std::pow(T, 3) / 6;
+      Q(i + 3, i + 3) = q * std::pow(T, 3) / 3;
+      Q(i + 3, i + 6) = Q(i + 6, i + 3) = q * T * T / 2;
+      Q(i + 6, i + 6) = q * T;
+    }
+    R = sigma * sigma * Eigen::Matrix3d::Identity();
+    x.setZero();
+    x.head<3>() = p0;
+    P.setZero();
+    P.diagonal() << sp * sp, sp * sp, sp * sp, sv * sv, sv * sv, sv * sv, sa * sa, sa * sa, sa * sa;
+  }
+  void step(const Eigen::Vector3d* y) {
+    x = F * x;
+    P = F * P * F.transpose() + Q;
+    if (!y) return;
+    const Eigen::Matrix3d S = P.topLeftCorner<3, 3>() + R;
+    const Eigen::Matrix<double, 9, 3> K = P.leftCols<3>() * S.inverse();
+    x += K * (*y - x.head<3>());
+    P = P - K * P.topRows<3>();
+  }
+};
+
+TEST(FilterKalmanStage, ConstantAccelerationMatchesAKalmanFilterWrittenFromTheEquations) {
+  const double q = 2.0, sigma = 0.01;
+  StageRunner r(plugin_registry(kLib), "filters.kalman",
+                {{"motion_model", "constant_acceleration"},
+                 {"noise", "fixed"},
+                 {"measurement_sigma", sigma},
+                 {"jerk_psd", q},
+                 {"accel_psd", 55.0},  // not used by this model
+                 {"init_acceleration_sigma", 0.7},
+                 {"gate", 0}},
+                one_camera_rig(), 0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  auto y_at = [&](int k) {
+    return Eigen::Vector3d(1 + 0.5 * std::sin(0.05 * k), 0.3 * std::cos(0.03 * k), 2.5) +
+           sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+  };
+  Eigen::Vector3d y = y_at(0);
+  auto e = run1(r, 0, &y);
+  ReferenceKfCa ref(q, sigma, y, 0.05, 0.5, 0.7);
+  ASSERT_TRUE(e->valid);
+  EXPECT_TRUE(e->x.isApprox(ref.x.head<6>()));
+  for (int k = 1; k < 300; ++k) {
+    const bool gap = k % 40 >= 30;  // 10 ticks without measurement every 40
+    y = y_at(k);
+    e = run1(r, k, gap ? nullptr : &y);
+    ref.step(gap ? nullptr : &y);
+    ASSERT_TRUE(e->valid) << k;
+    EXPECT_EQ(e->measured, !gap);
+    // The estimate is the [p v] part of the state and its covariance block.
+    ASSERT_LT((e->x - ref.x.head<6>()).cwiseAbs().maxCoeff(), 1e-9) << "tick " << k;
+    ASSERT_LT((e->P - ref.P.topLeftCorner<6, 6>()).cwiseAbs().maxCoeff(), 1e-9) << "tick " << k;
+  }
+}
+
+TEST(FilterRobustHinfStage, ConstantAccelerationFollowsAParabolaOnTheRightTick) {
+  // Noise-free x = x0 + v0 t + a t^2 / 2: "current" estimates the position at the tick,
+  // "predicted" the one at the next tick, both within 0.2 mm after 10 s.
+  const Eigen::Vector3d p0(-0.5, 0.1, 2.0), v0(-0.3, 0.1, 0.0), a(0.06, 0.0, 0.02);
+  auto truth = [&](int k) { return Eigen::Vector3d(p0 + v0 * (k * kDt) + 0.5 * a * (k * kDt) * (k * kDt)); };
+  const nlohmann::json params = {
+      {"motion_model", "constant_acceleration"}, {"noise", "fixed"}, {"measurement_sigma", 0.005}, {"jerk_psd", 1.0}};
+  nlohmann::json pparams = params;
+  pparams["output"] = "predicted";
+  StageRunner cur(plugin_registry(kLib), "filters.robust_hinf", params, one_camera_rig(), 0);
+  StageRunner pred(plugin_registry(kLib), "filters.robust_hinf", pparams, one_camera_rig(), 0);
+  for (int k = 0; k < 400; ++k) {
+    const Eigen::Vector3d y = truth(k);
+    auto c = run1(cur, k, &y);
+    auto p = run1(pred, k, &y);
+    ASSERT_TRUE(c->valid && p->valid);
+    if (k < 300) continue;
+    EXPECT_LT((c->x.head<3>() - y).norm(), 2e-4) << "tick " << k;
+    EXPECT_LT((p->x.head<3>() - truth(k + 1)).norm(), 2e-4) << "tick " << k;
+    EXPECT_LT((c->x.tail<3>() - (v0 + a * (k * kDt))).norm(), 5e-3) << "tick " << k;
+  }
+}
+
 // Noise-free constant velocity: "current" must estimate the position AT the tick, "predicted"
 // the position at the next tick (the robust filter is a one-step predictor inside).
 TEST(FilterRobustHinfStage, CurrentAndPredictedOutputsEstimateTheRightTick) {
@@ -246,6 +342,14 @@ TEST(FilterStages, ParameterErrorsNameTheField) {
               "test.json: /nodes/0/params/noise_update_ratio = 0.5. Violated constraint: noise_update_ratio = 0 or > 1 "
               "(stage filters.kalman, node test).");
   }
+  // The motion model is a choice; filters.none has none.
+  EXPECT_THROW(StageRunner(plugin_registry(kLib), "filters.kalman", {{"motion_model", "singer"}}, one_camera_rig(), 0),
+               InputError);
+  EXPECT_THROW(StageRunner(plugin_registry(kLib), "filters.robust_hinf", {{"jerk_psd", -1.0}}, one_camera_rig(), 0),
+               InputError);
+  EXPECT_THROW(StageRunner(plugin_registry(kLib), "filters.none", {{"motion_model", "constant_acceleration"}},
+                           one_camera_rig(), 0),
+               InputError);
   // filters.none has no motion model, hence neither the parameter nor its rule.
   EXPECT_THROW(StageRunner(plugin_registry(kLib), "filters.none", {{"noise_update_ratio", 2.0}}, one_camera_rig(), 0),
                InputError);

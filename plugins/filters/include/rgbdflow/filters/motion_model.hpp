@@ -1,15 +1,33 @@
-// rgbdflow/filters/motion_model.hpp: the paper's constant-velocity motion model (eqs. 16-21) and a
-// default robust-filter parameterisation for it.
+// rgbdflow/filters/motion_model.hpp: the motion models of the tracking filters, the paper's
+// constant-velocity model (eqs. 16-21) and a constant-acceleration model for manoeuvres, and a
+// default robust-filter parameterisation for either.
 //
-// State s = [x y z vx vy vz] (m, m/s), measurement t = [x y z] (m), time step dt (s):
+// Measurement t = [x y z] (m), time step dt (s), H = [I3 0] (eq. 19), R = sigma^2 I3 (sigma the
+// position measurement noise, m). Both models are integrated white-noise models: the highest
+// derivative of the position in the state is driven by continuous white noise of spectral density
+// q per axis, and Q is its exact integral over one step (van Loan),
+//   Q = int_0^dt Phi(s) G q G^T Phi(s)^T ds,   Phi(s) = exp(A s) (A the continuous system).
+//
+// Constant velocity (MotionModelKind::kConstantVelocity), state s = [x y z vx vy vz] (m, m/s):
 //   F = [[I3, dt I3], [0, I3]]                                                (eq. 20)
-//   H = [I3 0]                                                                (eq. 19)
-// The acceleration is the unknown input (eq. 18, B u); it is modelled as continuous white noise
-// of spectral density q (m^2/s^3) per axis, integrated over one step (van Loan):
+// The acceleration is the unknown input (eq. 18, B u), white noise of density q = accel_psd
+// (m^2/s^3):
 //   Q = q [[dt^3/3 I3, dt^2/2 I3], [dt^2/2 I3, dt I3]]
 // (positive definite for q, dt > 0, unlike the rank-3 discrete form q B B^T). A robot whose
 // acceleration changes by about a_rms over a time tau has q ~ a_rms^2 tau.
-//   R = sigma^2 I3, sigma the position measurement noise (m).
+//
+// Constant acceleration (MotionModelKind::kConstantAcceleration), state
+// s = [x y z vx vy vz ax ay az] (m, m/s, m/s^2), the jerk white noise of density q = jerk_psd
+// (m^2/s^5):
+//   F = [[I3, dt I3, dt^2/2 I3], [0, I3, dt I3], [0, 0, I3]]
+//   Q = q [[dt^5/20 I3, dt^4/8 I3, dt^3/6 I3],
+//          [dt^4/8  I3, dt^3/3 I3, dt^2/2 I3],
+//          [dt^3/6  I3, dt^2/2 I3, dt     I3]]
+// A robot whose acceleration changes by about a_rms within tau has q ~ a_rms^2 / tau. Unlike the
+// constant-velocity model it follows a constant acceleration without lag (a turn at constant
+// speed is, over a few ticks, a constant centripetal acceleration).
+//
+// Both transitions are invertible with F(dt)^-1 = F(-dt) (Finv).
 #pragma once
 
 #include <rgbdflow/filters/kalman_filter.hpp>
@@ -19,18 +37,33 @@
 
 namespace rgbdflow::filters {
 
-struct ConstantVelocityModel {
-  Eigen::MatrixXd F;  // 6 x 6
-  Eigen::MatrixXd H;  // 3 x 6
-  Eigen::MatrixXd Q;  // 6 x 6
-  Eigen::MatrixXd R;  // 3 x 3
+enum class MotionModelKind { kConstantVelocity, kConstantAcceleration };
+
+// The state size of a model: 6 (constant velocity) or 9 (constant acceleration).
+int motion_state_size(MotionModelKind kind);
+
+struct MotionModel {
+  MotionModelKind kind = MotionModelKind::kConstantVelocity;
+  Eigen::MatrixXd F;     // n x n (n = motion_state_size(kind))
+  Eigen::MatrixXd Finv;  // n x n, F^-1 = F(-dt)
+  Eigen::MatrixXd H;     // 3 x n
+  Eigen::MatrixXd Q;     // n x n
+  Eigen::MatrixXd R;     // 3 x 3
+  int state_size() const { return static_cast<int>(F.rows()); }
 };
+using ConstantVelocityModel = MotionModel;  // the name of the first (and default) model
 
 // Throws std::invalid_argument unless dt > 0, accel_psd >= 0, measurement_sigma > 0.
-ConstantVelocityModel make_constant_velocity_model(double dt, double accel_psd, double measurement_sigma);
+MotionModel make_constant_velocity_model(double dt, double accel_psd, double measurement_sigma);
 
-// Robust filter tuning for the 6-state model: M1 = m1 I6, M2 = m2 [I3 0], N = n I6,
-// L = l [I3 0], S1 = s1 I6, S2 = s2 I6. L selects the position, the quantity tracked: with
+// Throws std::invalid_argument unless dt > 0, jerk_psd >= 0, measurement_sigma > 0.
+MotionModel make_constant_acceleration_model(double dt, double jerk_psd, double measurement_sigma);
+
+// The model of a kind: psd is accel_psd (constant velocity) or jerk_psd (constant acceleration).
+MotionModel make_motion_model(MotionModelKind kind, double dt, double psd, double measurement_sigma);
+
+// Robust filter tuning for a model of n states: M1 = m1 In, M2 = m2 H, N = n In, L = l H,
+// S1 = s1 In, S2 = s2 In. L selects the position, the quantity tracked: with
 // L = I the bound I/theta^2 > P (eq. 37) would also cap the velocity covariance, which the
 // H-infinity term T = (P^-1 - theta^2 L^T L)^-1 inflates quickly when markers are occluded. The uncertainty dF = M1
 // Gamma N is bounded by m1 n in every direction; alpha scales its contribution a M1 M1^T to the process noise R11 and
@@ -52,10 +85,10 @@ struct RobustHinfTuning {
 };
 
 // Parameters for RobustHinfFilter from a model, a tuning and an initial state (empty = zero).
-RobustHinfParams make_robust_hinf_params(const ConstantVelocityModel& model, const RobustHinfTuning& tuning = {},
+RobustHinfParams make_robust_hinf_params(const MotionModel& model, const RobustHinfTuning& tuning = {},
                                          const Eigen::VectorXd& x0 = {});
 
-// Parameters for KalmanFilter from a model, P0 = p0 I6 and an initial state (empty = zero).
-KalmanParams make_kalman_params(const ConstantVelocityModel& model, double p0 = 1.0, const Eigen::VectorXd& x0 = {});
+// Parameters for KalmanFilter from a model, P0 = p0 In and an initial state (empty = zero).
+KalmanParams make_kalman_params(const MotionModel& model, double p0 = 1.0, const Eigen::VectorXd& x0 = {});
 
 }  // namespace rgbdflow::filters
