@@ -1,9 +1,13 @@
 // filters.tune: the one tuning procedure for the tracking filters (tuning.hpp), run on a graph's
-// measurements: at finish, grid-searches the Kalman filter and the robust Kalman/H-infinity filter
-// on the same sequences and writes the best parameters of each.
+// measurements: at finish, grid-searches the Kalman filter and the robust Kalman/H-infinity filter,
+// each on the constant-velocity and on the constant-acceleration motion model, on the same
+// sequences and writes the best parameters of each of the four.
 // Inputs:  poses  PoseMeasurement per camera (camera frame, with ground truth)
-// Outputs: none; OUT/tuning.json and OUT/tuning.md (OUT: the output folder).
-// Params:  accel_psd, measurement_scale   grid axes of both filters
+// Outputs: none; OUT/tuning.json ("kf", "rf": constant velocity; "kf_ca", "rf_ca": constant
+//          acceleration) and OUT/tuning.md (OUT: the output folder).
+// Params:  accel_psd           grid axis of both filters, constant velocity
+//          jerk_psd            grid axis of both filters, constant acceleration (in place of accel_psd)
+//          measurement_scale   grid axis of both filters, both models
 //          theta, alpha, n_scale          extra grid axes of the robust filter
 // Procedure: each camera's sequence (measurement when the pose is valid; ground truth moved into
 //   that camera's frame with the rig's calibrated extrinsics) is run through exactly the filter the
@@ -28,12 +32,17 @@ namespace {
 class TuneStage final : public StageOf<TuningGrid> {
  public:
   void declare(StageSpec<TuningGrid>& s) override {
-    s.stage("filters.tune", "grid-searches the KF and RF noise parameters on the graph's measurements vs ground truth");
+    s.stage("filters.tune",
+            "grid-searches the KF and RF noise parameters (both motion models) on the graph's measurements vs ground "
+            "truth");
     s.per_camera_input(poses_, "poses", "each camera's pose measurements").stateful();
     const nlohmann::json axis = {{"items", {{"type", "number"}, {"exclusiveMinimum", 0}}}, {"minItems", 1}};
     s.param("accel_psd", &TuningGrid::accel_psd)
         .schema(axis)
         .describe("white-acceleration spectral density grid, m^2/s^3");
+    s.param("jerk_psd", &TuningGrid::jerk_psd)
+        .schema(axis)
+        .describe("constant-acceleration model: white-jerk spectral density grid, m^2/s^5");
     s.param("measurement_scale", &TuningGrid::measurement_scale).schema(axis).describe("measurement sigma scale grid");
     s.param("theta", &TuningGrid::theta).schema(axis).describe("robust filter: H-infinity bound grid");
     s.param("alpha", &TuningGrid::alpha).schema(axis).describe("robust filter: uncertainty scaling grid");
@@ -79,34 +88,42 @@ class TuneStage final : public StageOf<TuningGrid> {
     nlohmann::json j = {{"procedure", "grid search of position RMS over ticks with an estimate and truth (tuning.hpp)"},
                         {"ticks", all.size()}};
     std::string md =
-        "| filter | accel_psd | measurement_scale | theta | alpha | n_scale | RMS (m) | ticks "
-        "|\n|---|---|---|---|---|---|---|---|\n";
-    for (FilterKind kind : {FilterKind::kKalman, FilterKind::kRobustHinf}) {
-      TrackFilterConfig cfg = base;
-      cfg.kind = kind;
-      const bool rf = kind == FilterKind::kRobustHinf;
-      const TuningResult r = tune_filter(cfg, all, grid_);
-      const auto& b = r.best_point;
-      const std::string name = rf ? "rf" : "kf";
-      j[name] = {{"accel_psd", b.accel_psd},
-                 {"measurement_scale", b.measurement_scale},
-                 {"rms", b.rms},
-                 {"ticks_estimated", b.ticks_estimated},
-                 {"grid_points", r.points.size()}};
-      if (rf) {
-        j[name]["theta"] = b.theta;
-        j[name]["alpha"] = b.alpha;
-        j[name]["n_scale"] = b.n_scale;
+        "| filter | motion_model | accel_psd | jerk_psd | measurement_scale | theta | alpha | n_scale | RMS (m) | "
+        "ticks "
+        "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+    for (MotionModelKind model : {MotionModelKind::kConstantVelocity, MotionModelKind::kConstantAcceleration}) {
+      const bool ca = model == MotionModelKind::kConstantAcceleration;
+      const std::string model_name = ca ? "constant_acceleration" : "constant_velocity";
+      for (FilterKind kind : {FilterKind::kKalman, FilterKind::kRobustHinf}) {
+        TrackFilterConfig cfg = base;
+        cfg.kind = kind;
+        cfg.motion_model = model;
+        const bool rf = kind == FilterKind::kRobustHinf;
+        const TuningResult r = tune_filter(cfg, all, grid_);
+        const auto& b = r.best_point;
+        const std::string name = std::string(rf ? "rf" : "kf") + (ca ? "_ca" : "");
+        j[name] = {{"motion_model", model_name},
+                   {"measurement_scale", b.measurement_scale},
+                   {"rms", b.rms},
+                   {"ticks_estimated", b.ticks_estimated},
+                   {"grid_points", r.points.size()}};
+        j[name][ca ? "jerk_psd" : "accel_psd"] = ca ? b.jerk_psd : b.accel_psd;
+        if (rf) {
+          j[name]["theta"] = b.theta;
+          j[name]["alpha"] = b.alpha;
+          j[name]["n_scale"] = b.n_scale;
+        }
+        const std::string psd = ca ? fmt::format("- | {}", b.jerk_psd) : fmt::format("{} | -", b.accel_psd);
+        md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {} | {:.5f} | {} |\n", model_name, psd,
+                               b.measurement_scale, b.theta, b.alpha, b.n_scale, b.rms, b.ticks_estimated)
+                 : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} |\n", model_name, psd,
+                               b.measurement_scale, b.rms, b.ticks_estimated);
+        spdlog::warn(
+            "filters.tune: best {} ({}): {} {}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points)",
+            name, model_name, ca ? "jerk_psd" : "accel_psd", ca ? b.jerk_psd : b.accel_psd, b.measurement_scale,
+            rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "", b.rms,
+            b.ticks_estimated, r.points.size());
       }
-      md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {:.5f} | {} |\n", b.accel_psd, b.measurement_scale,
-                             b.theta, b.alpha, b.n_scale, b.rms, b.ticks_estimated)
-               : fmt::format("| KF | {} | {} | - | - | - | {:.5f} | {} |\n", b.accel_psd, b.measurement_scale, b.rms,
-                             b.ticks_estimated);
-      spdlog::warn(
-          "filters.tune: best {}: accel_psd {}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points)",
-          name, b.accel_psd, b.measurement_scale,
-          rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "", b.rms,
-          b.ticks_estimated, r.points.size());
     }
     std::ofstream(out_ / "tuning.json") << j.dump(2) << '\n';
     std::ofstream(out_ / "tuning.md") << md;

@@ -18,7 +18,10 @@ TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const Tun
       ++p.ticks_estimated;
     }
   }
-  p.accel_psd = config.accel_psd;
+  p.motion_model = config.motion_model;
+  const bool ca = config.motion_model == MotionModelKind::kConstantAcceleration;
+  p.accel_psd = ca ? 0.0 : config.accel_psd;
+  p.jerk_psd = ca ? config.jerk_psd : 0.0;
   p.measurement_scale = config.measurement_scale;
   p.theta = config.rf.theta;
   p.alpha = config.rf.alpha;
@@ -30,7 +33,9 @@ TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const Tun
 TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples, const TuningGrid& grid) {
   const bool rf = base.kind == FilterKind::kRobustHinf;
   if (samples.empty()) throw std::invalid_argument("tune_filter: empty sequence");
-  if (grid.accel_psd.empty() || grid.measurement_scale.empty() ||
+  const bool ca = base.motion_model == MotionModelKind::kConstantAcceleration;
+  const auto& psds = ca ? grid.jerk_psd : grid.accel_psd;
+  if (psds.empty() || grid.measurement_scale.empty() ||
       (rf && (grid.theta.empty() || grid.alpha.empty() || grid.n_scale.empty()))) {
     throw std::invalid_argument("tune_filter: every grid axis needs at least one value");
   }
@@ -41,13 +46,13 @@ TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSa
   TuningResult r;
   r.best_point.rms = std::numeric_limits<double>::infinity();
   r.best = base;
-  for (double q : grid.accel_psd) {
+  for (double q : psds) {
     for (double scale : grid.measurement_scale) {
       for (double theta : thetas) {
         for (double alpha : alphas) {
           for (double ns : nscales) {
             TrackFilterConfig c = base;
-            c.accel_psd = q;
+            (ca ? c.jerk_psd : c.accel_psd) = q;
             c.measurement_scale = scale;
             if (rf) {
               c.rf.theta = theta;

@@ -6,9 +6,12 @@
 //     rms = sqrt( sum_k |x_k - truth_k|^2 / n ),
 // over the ticks k where the filter has a valid estimate and truth exists (x_k the stage's output
 // at tick k, "current" or "predicted" as configured). Grid axes:
-//     KF and RF: accel_psd (m^2/s^3) x measurement_scale (multiplies R's sigmas)
+//     KF and RF: psd x measurement_scale (multiplies R's sigmas), where psd is the process-noise
+//                density of the configuration's motion model: accel_psd (m^2/s^3) for constant
+//                velocity, jerk_psd (m^2/s^5) for constant acceleration
 //     RF only:   x theta x alpha x n_scale (N = n_scale * base n)
-// (the RF axes are ignored for the KF). Ties keep the first point in grid order. Tune on a
+// (the RF axes are ignored for the KF, the jerk_psd axis for constant velocity and the
+// accel_psd axis for constant acceleration). Ties keep the first point in grid order. Tune on a
 // scenario that is NOT the evaluation one (other seed, other motion), then put the chosen values
 // into the graphs or the stage defaults.
 #pragma once
@@ -31,7 +34,8 @@ struct TuningSample {
 
 // The grid axes; the defaults are the filters.tune stage's.
 struct TuningGrid {
-  std::vector<double> accel_psd{0.01, 0.03, 0.1, 0.3, 1.0, 3.0};  // m^2/s^3
+  std::vector<double> accel_psd{0.01, 0.03, 0.1, 0.3, 1.0, 3.0};       // m^2/s^3, constant velocity
+  std::vector<double> jerk_psd{0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0};  // m^2/s^5, constant acceleration
   std::vector<double> measurement_scale{0.25, 0.5, 1.0, 2.0, 4.0};
   std::vector<double> theta{0.3, 0.5, 0.8};    // RF only
   std::vector<double> alpha{0.05, 0.1, 0.2};   // RF only
@@ -39,7 +43,9 @@ struct TuningGrid {
 };
 
 struct TuningPoint {
-  double accel_psd = 0, measurement_scale = 0, theta = 0, alpha = 0, n_scale = 0;
+  MotionModelKind motion_model = MotionModelKind::kConstantVelocity;
+  // accel_psd is 0 for constant acceleration, jerk_psd 0 for constant velocity.
+  double accel_psd = 0, jerk_psd = 0, measurement_scale = 0, theta = 0, alpha = 0, n_scale = 0;
   double rms = 0;  // m; +inf when no tick had an estimate and truth
   std::size_t ticks_estimated = 0;
 };
