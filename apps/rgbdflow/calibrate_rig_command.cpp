@@ -145,9 +145,9 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
 
   // The rig: the same document with the calibrated transforms (and depth scales).
   json report_cams = json::array();
-  std::string table = fmt::format("{:<8} {:>6} {:>7} {:>8} {:>11} {:>10} {:>9} {:>10} {:>9} {:>9}\n", "camera",
-                                  "views", "shared", "outliers", "before mm", "after mm", "sigma mm", "sigma deg",
-                                  "moved mm", "moved deg");
+  std::string table =
+      fmt::format("{:<8} {:>6} {:>7} {:>8} {:>11} {:>10} {:>9} {:>10} {:>9} {:>9}\n", "camera", "views", "shared",
+                  "outliers", "before mm", "after mm", "sigma mm", "sigma deg", "moved mm", "moved deg");
   for (std::size_t i = 0; i < res.cameras.size(); ++i) {
     const auto& c = res.cameras[i];
     const RigidTransform& old = initial[i];
@@ -163,14 +163,15 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
       if (opt.refine_depth_scale && c.depth_scale != 1.0)
         cam["depth_correction"] = scaled_correction(rig.cameras[i].correction, c.depth_scale);
     }
-    table += fmt::format("{:<8} {:>6} {:>7} {:>8} {:>11} {:>10} {:>9} {:>10} {:>9} {:>9}\n", c.id, c.views,
-                         c.shared_views, c.outliers, mm(c.rms_before), mm(c.rms_after),
-                         c.calibrated ? mm(c.sigma_translation()) : "-",
-                         c.calibrated ? fmt::format("{:.4f}", c.sigma_rotation() / kDeg) : "-",
-                         c.calibrated ? mm(moved_t) : "-", c.calibrated ? fmt::format("{:.3f}", moved_r) : "-");
+    table +=
+        fmt::format("{:<8} {:>6} {:>7} {:>8} {:>11} {:>10} {:>9} {:>10} {:>9} {:>9}\n", c.id, c.views, c.shared_views,
+                    c.outliers, mm(c.rms_before), mm(c.rms_after), c.calibrated ? mm(c.sigma_translation()) : "-",
+                    c.calibrated ? fmt::format("{:.4f}", c.sigma_rotation() / kDeg) : "-",
+                    c.calibrated ? mm(moved_t) : "-", c.calibrated ? fmt::format("{:.3f}", moved_r) : "-");
     json cov = json::array();
-    for (int r = 0; r < 6; ++r) cov.push_back({c.covariance(r, 0), c.covariance(r, 1), c.covariance(r, 2),
-                                               c.covariance(r, 3), c.covariance(r, 4), c.covariance(r, 5)});
+    for (int r = 0; r < 6; ++r)
+      cov.push_back({c.covariance(r, 0), c.covariance(r, 1), c.covariance(r, 2), c.covariance(r, 3), c.covariance(r, 4),
+                     c.covariance(r, 5)});
     const auto num = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
     report_cams.push_back({{"id", c.id},
                            {"calibrated", c.calibrated},

@@ -5,8 +5,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <cmath>
 #include <random>
@@ -212,9 +212,9 @@ TEST_F(CalibrateRigCommand, CameraThatNeverSeesTheRobotIsReportedAndKept) {
   const fs::path rig_file = dir_ / "lab5_ceiling.json";
   std::ofstream(rig_file) << rig.dump(2);
   const fs::path out = dir_ / "ceiling_calibrated.json";
-  const Result r = rgbdflow("calibrate-rig -q --graph graphs/calibrate_rig.json --frames 300 --rig '" +
-                            rig_file.string() + "' --work-dir '" + (dir_ / "ceiling").string() + "' --out '" +
-                            out.string() + "'");
+  const Result r =
+      rgbdflow("calibrate-rig -q --graph graphs/calibrate_rig.json --frames 300 --rig '" + rig_file.string() +
+               "' --work-dir '" + (dir_ / "ceiling").string() + "' --out '" + out.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("k5: NOT calibrated: never saw the marker triangle"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("5 of 6 cameras calibrated"), std::string::npos) << r.output;
@@ -226,11 +226,12 @@ TEST_F(CalibrateRigCommand, CalibratesFromARecording) {
   // The recipe for a real rig: record, then calibrate from the recording (5 s of the simulator
   // here, so only the cameras that share enough views in it are calibrated).
   const fs::path rec = dir_ / "rec", out = dir_ / "from_recording.json";
-  Result r = rgbdflow("run graphs/sim_record.json -q --frames 150 --set sim.motion=figure_eight --out '" + rec.string() + "'");
+  Result r =
+      rgbdflow("run graphs/sim_record.json -q --frames 150 --set sim.motion=figure_eight --out '" + rec.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
-  r = rgbdflow("calibrate-rig -q --graph graphs/calibrate_rig_recording.json --set 'play.path=" +
-               (rec / "recording").string() + "' --work-dir '" + (dir_ / "rec_obs").string() + "' --out '" +
-               out.string() + "'");
+  r = rgbdflow(
+      "calibrate-rig -q --graph graphs/calibrate_rig_recording.json --set 'play.path=" + (rec / "recording").string() +
+      "' --work-dir '" + (dir_ / "rec_obs").string() + "' --out '" + out.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
   const json report = read_json(dir_ / "from_recording.report.json");
   int calibrated = 0;

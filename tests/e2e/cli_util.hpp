@@ -1,8 +1,8 @@
 // The helpers of the end-to-end suites: the rgbdflow CLI run in a shell from the source folder.
 #pragma once
 
-#include <unistd.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>

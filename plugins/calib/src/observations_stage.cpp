@@ -72,8 +72,9 @@ class ObservationsStage final : public StageOf<ObservationsOptions> {
     if (std::fclose(out_.release()) != 0) fail("cannot close");
     std::error_code ec;
     std::filesystem::rename(partial_, file_, ec);
-    if (ec) throw std::runtime_error("calib.observations: cannot rename " + partial_.string() + " to " +
-                                     file_.string() + ": " + ec.message());
+    if (ec)
+      throw std::runtime_error("calib.observations: cannot rename " + partial_.string() + " to " + file_.string() +
+                               ": " + ec.message());
   }
 
  private:

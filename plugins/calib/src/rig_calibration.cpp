@@ -265,7 +265,8 @@ std::optional<PairEstimate> estimate_pair(const std::vector<Triangle>& in_a, con
     if (!refit) break;
     best_t = *refit;
   }
-  for (int j = 0; j < n; ++j) best.inlier_ticks += inlier_markers(best_t, in_a[j], in_b[j], options.inlier_threshold) == 3;
+  for (int j = 0; j < n; ++j)
+    best.inlier_ticks += inlier_markers(best_t, in_a[j], in_b[j], options.inlier_threshold) == 3;
   best.a_from_b = best_t;
   if (best.inlier_ticks < options.min_shared_ticks) return std::nullopt;
   return best;
@@ -330,7 +331,8 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
     throw std::invalid_argument(
         options.reference_camera.empty()
             ? std::string("no two cameras saw the marker triangle at enough of the same ticks (min_shared_ticks)")
-            : fmt::format("reference camera '{}' shares no views with another camera", ids[static_cast<std::size_t>(anchor)]));
+            : fmt::format("reference camera '{}' shares no views with another camera",
+                          ids[static_cast<std::size_t>(anchor)]));
   result.anchor = ids[static_cast<std::size_t>(anchor)];
   std::vector<RigidTransform> start(initial);
   std::vector<bool> in_tree(nc, false);
@@ -353,9 +355,10 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
     if (in_tree[c]) continue;
     result.cameras[c].note = result.cameras[c].views == 0
                                  ? "never saw the marker triangle; left as it was"
-                                 : fmt::format("saw the triangle at {} ticks but never at enough of the same ticks as "
-                                               "the calibrated cameras; left as it was",
-                                               result.cameras[c].views);
+                                 : fmt::format(
+                                       "saw the triangle at {} ticks but never at enough of the same ticks as "
+                                       "the calibrated cameras; left as it was",
+                                       result.cameras[c].views);
   }
 
   // 3. The joint problem: points for markers seen by two or more calibrated cameras.
@@ -410,8 +413,9 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
   {  // Points left with a single observation carry no information: drop them.
     std::map<int, int> count;
     for (const Observation& o : inliers) ++count[o.point];
-    inliers.erase(std::remove_if(inliers.begin(), inliers.end(), [&](const Observation& o) { return count[o.point] < 2; }),
-                  inliers.end());
+    inliers.erase(
+        std::remove_if(inliers.begin(), inliers.end(), [&](const Observation& o) { return count[o.point] < 2; }),
+        inliers.end());
   }
   std::vector<bool> has_inliers(nc, false);
   for (const Observation& o : inliers) has_inliers[static_cast<std::size_t>(o.camera)] = true;

@@ -66,9 +66,9 @@ TEST(ObservationsStage, WritesOneRowPerCameraWithATriangleAndRenamesAtTheEnd) {
 TEST(ObservationsStage, AnOutputThatCannotBeWrittenFailsTheRun) {
   Registry& registry = testing::plugin_registry("librgbdflow-calib.so");
   const auto rig = testing::make_rig(cameras({"k0"}));
-  EXPECT_THROW(testing::StageRunner(registry, "calib.observations", {{"path", "obs.csv"}}, rig, -1,
-                                    "/proc/no_such_folder"),
-               std::exception);
+  EXPECT_THROW(
+      testing::StageRunner(registry, "calib.observations", {{"path", "obs.csv"}}, rig, -1, "/proc/no_such_folder"),
+      std::exception);
 }
 
 }  // namespace

@@ -34,7 +34,8 @@ TEST(Observations, RoundTripKeepsEveryDigit) {
   ObservationRow b = a;
   b.camera = "k4";
   b.reference = Triangle{Eigen::Vector3d(2, 2, 0.3), Eigen::Vector3d(1.9, 2.1, 0.3), Eigen::Vector3d(1.9, 1.9, 0.3)};
-  const auto p = write("obs.csv", std::string(kObservationsHeader) + "\n" + format_observation(a) + format_observation(b));
+  const auto p =
+      write("obs.csv", std::string(kObservationsHeader) + "\n" + format_observation(a) + format_observation(b));
   const auto rows = read_observations(p);
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0].tick, 12u);

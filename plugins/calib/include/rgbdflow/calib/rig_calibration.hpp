@@ -58,12 +58,12 @@ struct CalibrationOptions {
   // kCamera: the camera that keeps its transform. Otherwise the camera held fixed during the
   // solve ("" = the one that shares the most views); the uncertainties are relative to it.
   std::string reference_camera;
-  double marker_height = 0.0;     // kFloor: height of the marker plane above the floor, m
-  double floor_axis_length = 1.0;  // kFloor: path length that defines the x axis, m
+  double marker_height = 0.0;       // kFloor: height of the marker plane above the floor, m
+  double floor_axis_length = 1.0;   // kFloor: path length that defines the x axis, m
   bool refine_depth_scale = false;  // also fit a depth scale per camera (the anchor keeps 1)
-  double inlier_threshold = 0.03;  // m: a marker further from the others' consensus is an outlier
-  double robust_scale = 0.01;      // m: scale of the Cauchy loss of the robust solve
-  int min_shared_ticks = 10;       // inlier ticks for a pair of cameras to count as connected
+  double inlier_threshold = 0.03;   // m: a marker further from the others' consensus is an outlier
+  double robust_scale = 0.01;       // m: scale of the Cauchy loss of the robust solve
+  int min_shared_ticks = 10;        // inlier ticks for a pair of cameras to count as connected
   int ransac_iterations = 200;
   std::uint64_t seed = 1;  // RANSAC sampling
 };
@@ -74,9 +74,9 @@ struct CameraCalibration {
   std::string note;
   RigidTransform camera_to_world;  // the result; the input where not calibrated
   double depth_scale = 1.0;        // z_new = depth_scale * z (1 unless refine_depth_scale)
-  int views = 0;         // ticks at which the camera saw the triangle
-  int shared_views = 0;  // of those, ticks another calibrated camera saw it too
-  int outliers = 0;      // marker observations left out of the final solve
+  int views = 0;                   // ticks at which the camera saw the triangle
+  int shared_views = 0;            // of those, ticks another calibrated camera saw it too
+  int outliers = 0;                // marker observations left out of the final solve
   double rms_before = std::numeric_limits<double>::quiet_NaN();  // m, see calibrate_rig
   double rms_after = std::numeric_limits<double>::quiet_NaN();
   // Covariance of the transform relative to the anchor: [rotation (rad, small angles about the
