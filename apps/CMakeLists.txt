@@ -2,7 +2,6 @@
 find_package(CLI11 REQUIRED)
 add_executable(rgbdflow
   rgbdflow/calibrate_rig_command.cpp
-  rgbdflow/durable_file.cpp
   rgbdflow/main.cpp
   rgbdflow/graph_commands.cpp
   rgbdflow/tool_commands.cpp)

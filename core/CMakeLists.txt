@@ -7,6 +7,7 @@ add_library(rgbdflow_core SHARED
   src/graph.cpp
   src/json_util.cpp
   src/message.cpp
+  src/output_file.cpp
   src/registry.cpp
   src/rig.cpp
   src/stage.cpp

@@ -1,7 +1,8 @@
 // rgbdflow calibrate-rig: every camera's camera-to-world transform from the robot's markers
 // (rgbdflow/calib/rig_calibration.hpp; the recipe in docs/rig-format.md "Calibrating a rig").
 #include "commands.hpp"
-#include "durable_file.hpp"
+
+#include <rgbdflow/output_file.hpp>
 
 #include <rgbdflow/calib/observations.hpp>
 #include <rgbdflow/calib/rig_calibration.hpp>

@@ -1,6 +1,7 @@
 // rgbdflow run | validate | plugins | dot
 #include "commands.hpp"
-#include "durable_file.hpp"
+
+#include <rgbdflow/output_file.hpp>
 
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>

@@ -1,6 +1,7 @@
 // rgbdflow filter-replay | calibrate-depth | ablate: tools around the graph runner.
 #include "commands.hpp"
-#include "durable_file.hpp"
+
+#include <rgbdflow/output_file.hpp>
 
 #include <rgbdflow/depth/depth_calibration.hpp>
 #include <rgbdflow/executor.hpp>

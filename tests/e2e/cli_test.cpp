@@ -407,4 +407,18 @@ TEST_F(E2E, PerceptionAblationRunsEveryVariant) {
   EXPECT_GT(uncorrected["values"]["k4"].get<double>(), 3.0 * full["values"]["k4"].get<double>());
 }
 
+TEST_F(E2E, AFullDiskFailsTheRunNamingTheFile) {
+  // fused.tum.partial on a full disk (/dev/full): the run fails with exit 3 and names the file.
+  fs::create_directories(out_);
+  fs::create_symlink("/dev/full", out_ / "fused.tum.partial");
+  const Result r =
+      rgbdflow("run graphs/five_kinect.json -q --frames 60 --set trajectory.plots=false --out '" + out_.string() + "'");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("cannot write " + (out_ / "fused.tum.partial").string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("No space left on device"), std::string::npos) << r.output;
+  // The other outputs are complete: the ground truth has a line per tick.
+  EXPECT_TRUE(fs::exists(out_ / "ground_truth.tum"));
+  EXPECT_FALSE(fs::exists(out_ / "ground_truth.tum.partial"));
+}
+
 }  // namespace

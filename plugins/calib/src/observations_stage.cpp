@@ -10,26 +10,17 @@
 // Example: {"id": "observations", "stage": "calib.observations"}
 #include <rgbdflow/calib/observations.hpp>
 #include <rgbdflow/messages.hpp>
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <memory>
-#include <system_error>
+#include <optional>
 
 namespace rgbdflow::calib {
 namespace {
 
 struct ObservationsOptions {
   std::string path = "marker_observations.csv";
-};
-
-struct FileCloser {
-  void operator()(std::FILE* f) const {
-    if (f) std::fclose(f);
-  }
 };
 
 class ObservationsStage final : public StageOf<ObservationsOptions> {
@@ -44,13 +35,8 @@ class ObservationsStage final : public StageOf<ObservationsOptions> {
 
   void configure(const ObservationsOptions& options, const StageContext& ctx) override {
     rig_ = ctx.rig;
-    file_ = ctx.output_path(options.path);
-    partial_ = file_;
-    partial_ += ".partial";
-    if (file_.has_parent_path()) std::filesystem::create_directories(file_.parent_path());
-    out_.reset(std::fopen(partial_.c_str(), "w"));
-    if (!out_) fail("cannot create");
-    write(std::string(kObservationsHeader) + '\n');
+    out_.emplace(ctx.output_path(options.path), /*partial=*/true);
+    out_->write(std::string(kObservationsHeader) + '\n');
   }
 
   void process(StageIO& io) override {
@@ -62,34 +48,18 @@ class ObservationsStage final : public StageOf<ObservationsOptions> {
       row.camera = rig_->cameras[c].id;
       for (int m = 0; m < 3; ++m) row.markers[m] = p->markers[static_cast<std::size_t>(m)].point;
       if (p->truth && p->truth->valid && !p->truth->markers[0].isZero()) row.reference = p->truth->markers;
-      write(format_observation(row));
+      out_->write(format_observation(row));
     }
   }
 
   void finish() override {
-    if (!out_) return;
-    if (std::fflush(out_.get()) != 0) fail("cannot write");
-    if (std::fclose(out_.release()) != 0) fail("cannot close");
-    std::error_code ec;
-    std::filesystem::rename(partial_, file_, ec);
-    if (ec)
-      throw std::runtime_error("calib.observations: cannot rename " + partial_.string() + " to " + file_.string() +
-                               ": " + ec.message());
+    if (out_) out_->close();
   }
 
  private:
-  [[noreturn]] void fail(const char* what) const {
-    throw std::runtime_error(std::string("calib.observations: ") + what + " " + partial_.string() + ": " +
-                             std::strerror(errno));
-  }
-  void write(const std::string& s) {
-    if (std::fwrite(s.data(), 1, s.size(), out_.get()) != s.size()) fail("cannot write");
-  }
-
   PerCameraInput<PoseMeasurement> poses_;
   std::shared_ptr<const Rig> rig_;
-  std::filesystem::path file_, partial_;
-  std::unique_ptr<std::FILE, FileCloser> out_;
+  std::optional<OutputFile> out_;
 };
 
 RGBDFLOW_REGISTER_STAGE(ObservationsStage);

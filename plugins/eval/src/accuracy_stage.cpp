@@ -3,7 +3,8 @@
 // Inputs:  fused     FusedEstimate, optional (world frame)
 //          estimates TrackEstimate per camera (camera frame; moved into the world with the rig's
 //                    calibrated camera_to_world before comparing)
-// Outputs: none; at finish accuracy_<label>.json and accuracy_<label>.md in the output folder.
+// Outputs: none; at finish accuracy_<label>.json and accuracy_<label>.md in the output folder,
+//          each written atomically (complete or absent; a failed write fails the run).
 // Params:  label     string, default "run" (file names and table title)
 //          camera_ticks  "measured" (default) | "estimated": per-camera errors over the ticks where
 //                    the camera measured the robot (so raw, KF and RF rows compare the same ticks),
@@ -32,6 +33,7 @@
 //   Quantities without ticks are null in the JSON and "-" in the table.
 // Example: {"id": "accuracy", "stage": "eval.accuracy", "params": {"label": "rf"}}
 #include <rgbdflow/messages.hpp>
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
 
 #include <fmt/format.h>
@@ -191,9 +193,8 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     }
     j["results"] = results;
     const auto json_path = out_dir_ / ("accuracy_" + label_ + ".json");
-    std::ofstream(json_path) << j.dump(2) << "\n";
-    std::ofstream md(out_dir_ / ("accuracy_" + label_ + ".md"));
-    md << table(ids, stats);
+    write_file_atomically(json_path, j.dump(2) + "\n");
+    write_file_atomically(out_dir_ / ("accuracy_" + label_ + ".md"), table(ids, stats));
     if (ticks_truth_ == 0) spdlog::warn("eval.accuracy '{}': no tick carried ground truth", label_);
     spdlog::info("eval.accuracy '{}': wrote {}", label_, json_path.string());
   }

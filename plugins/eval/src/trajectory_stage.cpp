@@ -15,10 +15,14 @@
 //            trajectory.gp     the gnuplot script, run at finish when gnuplot is installed:
 //            trajectory_top.png  x-y from above: truth, fused, cameras labelled by id
 //            error_per_axis.png  error x, y, z (m) over time (s)
+//          fused.tum, ground_truth.tum and trajectory.csv are written as NAME.partial and renamed
+//          when the run finishes; every write is checked (a full disk fails the run, naming the
+//          file); cameras.dat and trajectory.gp are written atomically.
 // Params:  plots   bool, default true (run gnuplot at finish; without gnuplot: a warning)
 //          gnuplot string, default "gnuplot" (the program)
 // Example: {"id": "trajectory", "stage": "eval.trajectory"}
 #include <rgbdflow/messages.hpp>
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
 
 #include <fmt/format.h>
@@ -29,23 +33,11 @@
 #include <cstdlib>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace rgbdflow::eval {
 namespace {
-
-struct FileCloser {
-  void operator()(std::FILE* f) const {
-    if (f) std::fclose(f);
-  }
-};
-using File = std::unique_ptr<std::FILE, FileCloser>;
-
-File open_file(const std::filesystem::path& p) {
-  File f(std::fopen(p.c_str(), "w"));
-  if (!f) throw std::runtime_error("eval.trajectory: cannot write " + p.string());
-  return f;
-}
 
 // Single-quoted for /bin/sh.
 std::string shell_quote(const std::string& s) {
@@ -54,8 +46,8 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
-void tum_line(std::FILE* f, double t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
-  std::fprintf(f, "%.9f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t, p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
+void tum_line(OutputFile& f, double t, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  f.print("%.9f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t, p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
 }
 
 constexpr const char* kScript =
@@ -119,51 +111,59 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     gnuplot_ = options.gnuplot;
     dir_ = ctx.output_dir;
     rig_ = ctx.rig;
-    fused_tum_ = open_file(dir_ / "fused.tum");
-    truth_tum_ = open_file(dir_ / "ground_truth.tum");
-    csv_ = open_file(dir_ / "trajectory.csv");
-    std::fprintf(csv_.get(),
-                 "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z,"
-                 "status,coast_s,p_xx,p_xy,p_xz,p_yy,p_yz,p_zz");
-    for (const CameraSpec& c : rig_->cameras) std::fprintf(csv_.get(), ",weight_%s", c.id.c_str());
-    std::fprintf(csv_.get(), "\n");
-    File cams = open_file(dir_ / "cameras.dat");
-    std::fprintf(cams.get(), "# x,y,z,id: camera positions (camera_to_world T)\n");
+    fused_tum_.emplace(dir_ / "fused.tum", true);
+    truth_tum_.emplace(dir_ / "ground_truth.tum", true);
+    csv_.emplace(dir_ / "trajectory.csv", true);
+    csv_->write(
+        "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z,"
+        "status,coast_s,p_xx,p_xy,p_xz,p_yy,p_yz,p_zz");
+    for (const CameraSpec& c : rig_->cameras) csv_->print(",weight_%s", c.id.c_str());
+    csv_->write("\n");
+    std::string cams = "# x,y,z,id: camera positions (camera_to_world T)\n";
     for (const CameraSpec& c : rig_->cameras) {
       const Eigen::Vector3d& t = c.camera_to_world.T;
-      std::fprintf(cams.get(), "%.6f,%.6f,%.6f,%s\n", t.x(), t.y(), t.z(), c.id.c_str());
+      cams += fmt::format("{:.6f},{:.6f},{:.6f},{}\n", t.x(), t.y(), t.z(), c.id);
     }
+    write_file_atomically(dir_ / "cameras.dat", cams);
   }
 
   void process(StageIO& io) override {
     const auto f = io.get(fused_in_);
     if (!f) return;
     const double t = f->stamp;
-    if (f->valid) tum_line(fused_tum_.get(), t, f->position, f->orientation);
+    if (f->valid) tum_line(*fused_tum_, t, f->position, f->orientation);
     const bool truth = f->truth && f->truth->valid;
-    if (truth) tum_line(truth_tum_.get(), t, f->truth->position, f->truth->orientation);
+    if (truth) tum_line(*truth_tum_, t, f->truth->position, f->truth->orientation);
     const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::nan(""));
     const Eigen::Vector3d tp = truth ? f->truth->position : nan;
     const Eigen::Vector3d err = truth && f->valid ? Eigen::Vector3d(f->position - tp) : nan;
-    std::FILE* c = csv_.get();
-    std::fprintf(c, "%llu,%.9f,%.9f,%.9f,%.9f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f",
-                 static_cast<unsigned long long>(f->tick), t, f->position.x(), f->position.y(), f->position.z(),
-                 f->valid ? 1 : 0, tp.x(), tp.y(), tp.z(), err.x(), err.y(), err.z());
+    OutputFile& c = *csv_;
+    c.print("%llu,%.9f,%.9f,%.9f,%.9f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f", static_cast<unsigned long long>(f->tick), t,
+            f->position.x(), f->position.y(), f->position.z(), f->valid ? 1 : 0, tp.x(), tp.y(), tp.z(), err.x(),
+            err.y(), err.z());
     const Eigen::Matrix3d P = f->valid ? f->P : Eigen::Matrix3d::Constant(std::nan(""));
-    std::fprintf(c, ",%s,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", to_string(f->status), f->coast_s, P(0, 0), P(0, 1),
-                 P(0, 2), P(1, 1), P(1, 2), P(2, 2));
+    c.print(",%s,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", to_string(f->status), f->coast_s, P(0, 0), P(0, 1), P(0, 2),
+            P(1, 1), P(1, 2), P(2, 2));
     for (std::size_t i = 0; i < rig_->cameras.size(); ++i) {
-      std::fprintf(c, ",%.6f", i < f->weights.size() ? f->weights[i] : 0.0);
+      c.print(",%.6f", i < f->weights.size() ? f->weights[i] : 0.0);
     }
-    std::fprintf(c, "\n");
+    c.write("\n");
   }
 
   void finish() override {
     if (!csv_) return;
-    fused_tum_.reset();
-    truth_tum_.reset();
+    // Every file is closed (and renamed from .partial) even when one of them fails.
+    std::string errors;
+    for (auto* f : {&fused_tum_, &truth_tum_, &csv_}) {
+      try {
+        (*f)->close();
+      } catch (const std::exception& e) {
+        errors += (errors.empty() ? "" : "; ") + std::string(e.what());
+      }
+    }
     csv_.reset();
-    std::ofstream(dir_ / "trajectory.gp") << kScript;
+    if (!errors.empty()) throw std::runtime_error("eval.trajectory: " + errors);
+    write_file_atomically(dir_ / "trajectory.gp", kScript);
     if (!plots_) return;
     if (std::system(("command -v " + shell_quote(gnuplot_) + " >/dev/null 2>&1").c_str()) != 0) {
       spdlog::warn("eval.trajectory: '{}' not found; no plots (the data and trajectory.gp are in {})", gnuplot_,
@@ -183,7 +183,7 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
   std::string gnuplot_;
   std::filesystem::path dir_;
   std::shared_ptr<const Rig> rig_;
-  File fused_tum_, truth_tum_, csv_;
+  std::optional<OutputFile> fused_tum_, truth_tum_, csv_;
 };
 
 }  // namespace rgbdflow::eval

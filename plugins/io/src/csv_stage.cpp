@@ -18,8 +18,7 @@ void CsvStage::declare(StageSpec<CsvOptions>& s) {
 void CsvStage::configure(const CsvOptions& options, const StageContext& ctx) {
   file_ = ctx.output_path(options.path);
   if (file_.has_parent_path()) fs::create_directories(file_.parent_path());
-  out_.open(file_);
-  if (!out_) throw std::runtime_error("cannot write " + file_.string());
+  out_.emplace(file_, /*partial=*/true);
 }
 
 namespace {
@@ -44,9 +43,9 @@ void CsvStage::process(StageIO& io) {
   const nlohmann::json fields = m->fields();
   if (!header_written_) {
     for (const auto& [k, v] : fields.items()) columns_.push_back(k);
-    out_ << "tick,stamp,camera";
-    for (const auto& c : columns_) out_ << ',' << c;
-    out_ << '\n';
+    std::string header = "tick,stamp,camera";
+    for (const auto& c : columns_) header += ',' + c;
+    out_->write(header + '\n');
     header_written_ = true;
   }
   row_.clear();
@@ -56,10 +55,12 @@ void CsvStage::process(StageIO& io) {
     if (const auto it = fields.find(c); it != fields.end()) append_value(row_, *it);
   }
   row_ += '\n';
-  out_ << row_;
+  out_->write(row_);
 }
 
-void CsvStage::finish() { out_.flush(); }
+void CsvStage::finish() {
+  if (out_) out_->close();
+}
 
 RGBDFLOW_REGISTER_STAGE(CsvStage);
 

@@ -3,13 +3,16 @@
 // Outputs: none (sink)
 // Params:  path  string, default "out.csv"  relative to the output folder
 // Columns: tick, stamp, camera, then the fields of the first message in their (sorted) order;
-// numbers at %.17g, booleans as 1/0, a field missing from a later message left empty.
+// numbers at %.17g, booleans as 1/0, a field missing from a later message left empty. Written as
+// PATH.partial and renamed when the run finishes; every write is checked (a full disk fails the
+// run, naming the file).
 // Example: {"id": "csv_${camera}", "stage": "io.csv", "params": {"path": "frames_${camera}.csv"}}
 #pragma once
 
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/stage_spec.hpp>
 
-#include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,7 +32,7 @@ class CsvStage final : public StageOf<CsvOptions> {
  private:
   AnyInput in_;
   std::filesystem::path file_;
-  std::ofstream out_;
+  std::optional<OutputFile> out_;
   std::vector<std::string> columns_;
   bool header_written_ = false;
   std::string row_;

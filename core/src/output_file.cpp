@@ -1,16 +1,17 @@
-// Contract in durable_file.hpp.
-#include "durable_file.hpp"
+// Contracts in rgbdflow/output_file.hpp.
+#include <rgbdflow/output_file.hpp>
 
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdarg>
 #include <cstring>
 #include <stdexcept>
 #include <string>
 
-namespace rgbdflow::cli {
+namespace rgbdflow {
 
 namespace fs = std::filesystem;
 
@@ -66,4 +67,78 @@ void write_file_atomically(const fs::path& target, std::string_view content) {
   }
 }
 
-}  // namespace rgbdflow::cli
+OutputFile::OutputFile(fs::path path, bool partial) : path_(std::move(path)), writing_(path_) {
+  if (partial) writing_ += ".partial";
+  if (writing_.has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(writing_.parent_path(), ec);
+  }
+  file_ = std::fopen(writing_.c_str(), "w");
+  if (!file_) fail("cannot create the file");
+}
+
+OutputFile::~OutputFile() {
+  if (file_) std::fclose(file_);
+}
+
+void OutputFile::fail(const char* what) const {
+  const int err = errno;
+  throw std::runtime_error("cannot write " + writing_.string() + ": " + what +
+                           (err ? ": " + std::string(std::strerror(err)) : ""));
+}
+
+void OutputFile::write(std::string_view s) {
+  if (!file_) {
+    errno = 0;
+    fail("the file is closed");
+  }
+  if (std::fwrite(s.data(), 1, s.size(), file_) != s.size()) fail("write failed");
+}
+
+void OutputFile::print(const char* format, ...) {
+  char small[512];
+  va_list args;
+  va_start(args, format);
+  va_list copy;
+  va_copy(copy, args);
+  const int n = std::vsnprintf(small, sizeof small, format, args);
+  va_end(args);
+  if (n < 0) {
+    va_end(copy);
+    errno = 0;
+    fail("bad format");
+  }
+  if (static_cast<std::size_t>(n) < sizeof small) {
+    va_end(copy);
+    write(std::string_view(small, static_cast<std::size_t>(n)));
+    return;
+  }
+  std::string big(static_cast<std::size_t>(n) + 1, '\0');
+  std::vsnprintf(big.data(), big.size(), format, copy);
+  va_end(copy);
+  big.pop_back();
+  write(big);
+}
+
+void OutputFile::close() {
+  if (!file_) return;
+  std::FILE* f = file_;
+  file_ = nullptr;
+  if (std::fflush(f) != 0) {
+    const int err = errno;
+    std::fclose(f);
+    errno = err;
+    fail("write failed");
+  }
+  if (std::fclose(f) != 0) fail("close failed");
+  if (writing_ != path_) {
+    std::error_code ec;
+    fs::rename(writing_, path_, ec);
+    if (ec) {
+      errno = ec.value();
+      fail(("cannot rename it to " + path_.string()).c_str());
+    }
+  }
+}
+
+}  // namespace rgbdflow
