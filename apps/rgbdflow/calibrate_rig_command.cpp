@@ -34,14 +34,6 @@ struct CalibrateRigArgs {
   bool depth_scale = false, quiet = false;
 };
 
-json read_rig_document(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) throw InputError(p.string(), "", "cannot read the rig file");
-  json j = json::parse(in, nullptr, false, /*ignore_comments=*/true);
-  if (j.is_discarded()) throw InputError(p.string(), "", "not valid JSON");
-  return j;
-}
-
 // z_new = s z_corrected = s (z - f(z)) as a correction of the same form: f'(z) = (1 - s) z + s f(z),
 // where z = (hi - lo) / 2 t + (lo + hi) / 2 adds to the Chebyshev coefficients c0 and c1.
 json scaled_correction(const DepthCorrection& c, double s) {
@@ -118,7 +110,7 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
     throw InputError("command line", "--observations", "needs --rig RIG, the rig the observations were made with");
   }
   const Rig rig = load_rig(rig_file);
-  json rig_doc = read_rig_document(rig_file);
+  json rig_doc = read_json(rig_file);
   std::vector<std::string> ids;
   std::vector<RigidTransform> initial;
   for (const auto& c : rig.cameras) {

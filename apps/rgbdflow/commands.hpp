@@ -7,6 +7,9 @@
 #include <rgbdflow/registry.hpp>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
 
 #include <functional>
 #include <memory>
@@ -29,6 +32,10 @@ struct GlobalOptions {
 // Loads plugins from --plugin-dir, RGBDFLOW_PLUGIN_PATH and the built-in folder; logs every
 // rejected library with its reason.
 std::unique_ptr<Registry> make_registry(const GlobalOptions& g, bool warn_rejections = true);
+
+// A JSON document from a file, comments allowed (like graph and rig files); InputError naming the
+// file when it cannot be read or is not JSON.
+nlohmann::json read_json(const std::filesystem::path& p);
 
 // Runs a command body, mapping InputError to exit 2 (one line per problem on stderr) and any
 // other exception to exit 3.

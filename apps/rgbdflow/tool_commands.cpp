@@ -34,14 +34,6 @@ int input_errors_as_exit_2(F&& f) {
   }
 }
 
-json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) throw InputError(p.string(), "", "cannot read the file (does it exist?)");
-  json j = json::parse(in, nullptr, false, /*ignore_comments=*/true);  // like graph and rig files
-  if (j.is_discarded()) throw InputError(p.string(), "", "not valid JSON");
-  return j;
-}
-
 // --- calibrate-depth ---------------------------------------------------------------------------
 
 struct CalibrateArgs {
@@ -292,6 +284,14 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
 }
 
 }  // namespace
+
+nlohmann::json read_json(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  if (!in) throw InputError(p.string(), "", "cannot read the file (does it exist?)");
+  json j = json::parse(in, nullptr, false, /*ignore_comments=*/true);  // like graph and rig files
+  if (j.is_discarded()) throw InputError(p.string(), "", "not valid JSON");
+  return j;
+}
 
 void register_tool_commands(CLI::App& app, GlobalOptions& g) {
   // filter-replay --------------------------------------------------------------------------------

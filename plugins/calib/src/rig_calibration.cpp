@@ -417,6 +417,9 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
         std::remove_if(inliers.begin(), inliers.end(), [&](const Observation& o) { return count[o.point] < 2; }),
         inliers.end());
   }
+  // The points of the final solve, and the cameras that still have observations of them.
+  std::vector<bool> solved_point(point_of.size(), false);
+  for (const Observation& o : inliers) solved_point[static_cast<std::size_t>(o.point)] = true;
   std::vector<bool> has_inliers(nc, false);
   for (const Observation& o : inliers) has_inliers[static_cast<std::size_t>(o.camera)] = true;
   for (std::size_t c = 0; c < nc; ++c)
@@ -433,9 +436,7 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
   {
     double sq = 0.0;
     for (const Observation& o : inliers) sq += par.residual(o).squaredNorm();
-    std::map<int, int> points;
-    for (const Observation& o : inliers) ++points[o.point];
-    int unknowns = 3 * static_cast<int>(points.size());
+    int unknowns = 3 * static_cast<int>(std::count(solved_point.begin(), solved_point.end(), true));
     for (std::size_t c = 0; c < nc; ++c) unknowns += free_camera[c] ? 6 + (options.refine_depth_scale ? 1 : 0) : 0;
     const int dof = 3 * static_cast<int>(inliers.size()) - unknowns;
     const double sigma2 = dof > 0 ? sq / dof : 0.0;
@@ -495,12 +496,12 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
         auto& tp = tick_points.try_emplace(key.first, std::array<int, 3>{-1, -1, -1}).first->second;
         tp[static_cast<std::size_t>(key.second)] = idx;
       }
-      std::map<int, int> used;
-      for (const Observation& o : inliers) ++used[o.point];
       std::map<std::uint64_t, Eigen::Vector3d> centres;
       std::vector<Eigen::Vector3d> pts;
       for (const auto& [tick, tp] : tick_points) {
-        if (std::any_of(tp.begin(), tp.end(), [&](int i) { return i < 0 || !used.count(i); })) continue;
+        if (std::any_of(tp.begin(), tp.end(),
+                        [&](int i) { return i < 0 || !solved_point[static_cast<std::size_t>(i)]; }))
+          continue;
         Eigen::Vector3d c = Eigen::Vector3d::Zero();
         for (int i : tp) {
           pts.emplace_back(par.x[static_cast<std::size_t>(i)].data());
@@ -519,13 +520,11 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
       break;
     }
     case WorldFrame::kReference: {
-      std::map<int, int> used;
-      for (const Observation& o : inliers) ++used[o.point];
       std::vector<Eigen::Vector3d> src, dst;
       for (const ReferenceMarkers& r : reference)
         for (int m = 0; m < 3; ++m) {
           const auto it = point_of.find({r.tick, m});
-          if (it == point_of.end() || !used.count(it->second)) continue;
+          if (it == point_of.end() || !solved_point[static_cast<std::size_t>(it->second)]) continue;
           src.emplace_back(par.x[static_cast<std::size_t>(it->second)].data());
           dst.push_back(r.world[static_cast<std::size_t>(m)]);
         }
