@@ -141,6 +141,14 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
   std::string table =
       fmt::format("{:<8} {:>6} {:>7} {:>8} {:>11} {:>10} {:>9} {:>10} {:>9} {:>9}\n", "camera", "views", "shared",
                   "outliers", "before mm", "after mm", "sigma mm", "sigma deg", "moved mm", "moved deg");
+  std::vector<Eigen::Matrix<double, 6, 6>> input_cov;
+  for (const CameraSpec& c : rig.cameras) input_cov.push_back(c.camera_to_world_covariance);
+  const auto world_cov = calib::world_covariances(res, input_cov, opt.world);
+  const auto matrix6 = [](const Eigen::Matrix<double, 6, 6>& m) {
+    json a = json::array();
+    for (int r = 0; r < 6; ++r) a.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3), m(r, 4), m(r, 5)});
+    return a;
+  };
   for (std::size_t i = 0; i < res.cameras.size(); ++i) {
     const auto& c = res.cameras[i];
     const RigidTransform& old = initial[i];
@@ -153,6 +161,7 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
           !cam["simulation"].contains("true_camera_to_world"))
         cam["simulation"]["true_camera_to_world"] = to_json(old);
       cam["camera_to_world"] = to_json(c.camera_to_world);
+      cam["camera_to_world_uncertainty"] = {{"covariance", matrix6(world_cov[i])}};
       if (opt.refine_depth_scale && c.depth_scale != 1.0)
         cam["depth_correction"] = scaled_correction(rig.cameras[i].correction, c.depth_scale);
     }
@@ -161,10 +170,6 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
                     c.outliers, mm(c.rms_before), mm(c.rms_after), c.calibrated ? mm(c.sigma_translation()) : "-",
                     c.calibrated ? fmt::format("{:.4f}", c.sigma_rotation() / kDeg) : "-",
                     c.calibrated ? mm(moved_t) : "-", c.calibrated ? fmt::format("{:.3f}", moved_r) : "-");
-    json cov = json::array();
-    for (int r = 0; r < 6; ++r)
-      cov.push_back({c.covariance(r, 0), c.covariance(r, 1), c.covariance(r, 2), c.covariance(r, 3), c.covariance(r, 4),
-                     c.covariance(r, 5)});
     const auto num = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
     report_cams.push_back({{"id", c.id},
                            {"calibrated", c.calibrated},
@@ -177,7 +182,8 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
                            {"rms_after_m", num(c.rms_after)},
                            {"sigma_translation_m", c.sigma_translation()},
                            {"sigma_rotation_deg", c.sigma_rotation() / kDeg},
-                           {"covariance_rotation_translation", cov},
+                           {"covariance_rotation_translation", matrix6(c.covariance)},
+                           {"covariance_in_world", matrix6(world_cov[i])},
                            {"moved_m", moved_t},
                            {"moved_deg", moved_r},
                            {"depth_scale", c.depth_scale},

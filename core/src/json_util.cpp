@@ -162,24 +162,27 @@ Eigen::Vector3d JsonFields::vector3(const std::string& key) {
   }
   return {(*v)[0].get<double>(), (*v)[1].get<double>(), (*v)[2].get<double>()};
 }
-Eigen::Matrix3d JsonFields::matrix3(const std::string& key) {
+Eigen::MatrixXd JsonFields::matrix(const std::string& key, int rows, int cols) {
   const json* v = get(key, true);
-  if (!v) return Eigen::Matrix3d::Identity();
-  bool good = v->is_array() && v->size() == 3;
-  for (std::size_t r = 0; good && r < 3; ++r) {
+  if (!v) return Eigen::MatrixXd::Identity(rows, cols);
+  bool good = v->is_array() && v->size() == static_cast<std::size_t>(rows);
+  for (std::size_t r = 0; good && r < static_cast<std::size_t>(rows); ++r) {
     const json& row = (*v)[r];
-    good = row.is_array() && row.size() == 3 &&
+    good = row.is_array() && row.size() == static_cast<std::size_t>(cols) &&
            std::all_of(row.begin(), row.end(), [](const json& x) { return x.is_number(); });
   }
   if (!good) {
-    problem("/" + key, "expected a 3x3 matrix (3 rows of 3 numbers), got " + short_dump(*v));
-    return Eigen::Matrix3d::Identity();
+    problem("/" + key,
+            fmt::format("expected a {0}x{1} matrix ({0} rows of {1} numbers), got {2}", rows, cols, short_dump(*v)));
+    return Eigen::MatrixXd::Identity(rows, cols);
   }
-  Eigen::Matrix3d m;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) m(r, c) = (*v)[r][c].get<double>();
+  Eigen::MatrixXd m(rows, cols);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      m(r, c) = (*v)[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)].get<double>();
   return m;
 }
+Eigen::Matrix3d JsonFields::matrix3(const std::string& key) { return matrix(key, 3, 3); }
 JsonFields JsonFields::object(const std::string& key) {
   static const json kEmpty = json::object();
   const json* v = get(key, true);

@@ -43,8 +43,9 @@ class JsonFields {
   std::vector<double> numbers(const std::string& key, std::vector<double> def);
   Eigen::Vector3d vector3(const std::string& key);
   Eigen::Matrix3d matrix3(const std::string& key);
-  JsonFields object(const std::string& key);            // required object
-  const nlohmann::json* array(const std::string& key);  // required array, null on problem
+  Eigen::MatrixXd matrix(const std::string& key, int rows, int cols);  // required, rows of numbers
+  JsonFields object(const std::string& key);                           // required object
+  const nlohmann::json* array(const std::string& key);                 // required array, null on problem
 
   std::string pointer(const std::string& key) const { return pointer_ + "/" + key; }
 

@@ -4,6 +4,7 @@
 #include "json_util.hpp"
 
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -115,6 +116,38 @@ RigidTransform read_transform(JsonFields f) {
   return t;
 }
 
+// {"sigma_rotation_deg": s_r, "sigma_translation_m": s_t} (independent per axis, each optional, 0)
+// or {"covariance": 6 x 6 over [rotation rad, translation m]} (rig.hpp: camera_to_world_covariance).
+Eigen::Matrix<double, 6, 6> read_pose_uncertainty(JsonFields f) {
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
+  for (const std::string& key : f.keys())
+    if (key != "covariance" && key != "sigma_rotation_deg" && key != "sigma_translation_m")
+      f.problem("/" + key, "unknown field; expected covariance, or sigma_rotation_deg and sigma_translation_m");
+  if (f.has("covariance")) {
+    if (f.has("sigma_rotation_deg") || f.has("sigma_translation_m"))
+      f.problem("", "give either covariance or the sigmas, not both");
+    const Eigen::MatrixXd m = f.matrix("covariance", 6, 6);
+    if (!f.ok()) return cov;
+    const double scale = m.cwiseAbs().maxCoeff();
+    if (!m.allFinite()) {
+      f.problem("/covariance", "has a value that is not a finite number");
+    } else if ((m - m.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) {
+      f.problem("/covariance", "is not symmetric");
+    } else if (Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m, Eigen::EigenvaluesOnly).eigenvalues().minCoeff() <
+               -1e-9 * scale) {
+      f.problem("/covariance", "is not positive semi-definite (a variance cannot be negative)");
+    } else {
+      cov = 0.5 * (m + m.transpose());
+    }
+    return cov;
+  }
+  // Bounds where the small-angle (first-order) model still holds, and beyond which a number is a typo.
+  const double sr = f.number_in("sigma_rotation_deg", 0.0, 0.0, 10.0) * M_PI / 180.0;
+  const double st = f.number_in("sigma_translation_m", 0.0, 0.0, 1.0);
+  cov.diagonal() << sr * sr, sr * sr, sr * sr, st * st, st * st, st * st;
+  return cov;
+}
+
 CameraSpec read_camera(JsonFields f) {
   CameraSpec c;
   c.id = f.string("id");
@@ -122,6 +155,8 @@ CameraSpec read_camera(JsonFields f) {
   c.rgb = f.has("rgb") ? read_intrinsics(f.object("rgb")) : c.ir;
   if (f.has("ir_to_rgb")) c.ir_to_rgb = read_transform(f.object("ir_to_rgb"));
   c.camera_to_world = read_transform(f.object("camera_to_world"));
+  if (f.has("camera_to_world_uncertainty"))
+    c.camera_to_world_covariance = read_pose_uncertainty(f.object("camera_to_world_uncertainty"));
   c.depth_registered = f.boolean("depth_registered", false);
   c.depth_scale = f.number("depth_scale", 0.0);
   if (f.has("disparity")) {

@@ -116,5 +116,54 @@ TEST(Rig, DistortionProblemsAreReportedWithPointers) {
                      "rig.json: /cameras/1/simulation/rgb_distortion/k2 = inf. Expected a finite number"));
 }
 
+TEST(Rig, ExtrinsicUncertaintyFromSigmasOrACovariance) {
+  json doc = json::parse(R"({"cameras": [
+    {"id": "a", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]}},
+    {"id": "b", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [1,2,3]},
+     "camera_to_world_uncertainty": {"sigma_rotation_deg": 0.5, "sigma_translation_m": 0.01}},
+    {"id": "c", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]},
+     "camera_to_world_uncertainty": {"covariance": [[1e-4,0,0,0,0,0],[0,1e-4,0,0,0,0],[0,0,1e-4,0,0,0],
+                                                    [0,0,0,4e-6,1e-6,0],[0,0,0,1e-6,4e-6,0],[0,0,0,0,0,4e-6]]}}]})");
+  const Rig rig = parse_rig(doc, "rig.json");
+  EXPECT_TRUE(rig.cameras[0].camera_to_world_covariance.isZero());  // exact unless stated
+  const auto& b = rig.cameras[1].camera_to_world_covariance;
+  const double sr = 0.5 * M_PI / 180.0;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(b(i, i), sr * sr, 1e-18);
+    EXPECT_NEAR(b(i + 3, i + 3), 1e-4, 1e-18);
+  }
+  EXPECT_EQ((b.array() != 0.0).count(), 6);
+  EXPECT_EQ(rig.cameras[2].camera_to_world_covariance(3, 4), 1e-6);
+
+  // A point 2 m along x from camera b: a rotation about z by theta moves it by 2 theta along y,
+  // about y by -2 theta along z, about x not at all; translation adds its variance everywhere.
+  const Eigen::Matrix3d E = extrinsic_point_covariance(rig.cameras[1], Eigen::Vector3d(3, 2, 3));
+  EXPECT_NEAR(E(0, 0), 1e-4, 1e-15);
+  EXPECT_NEAR(E(1, 1), 1e-4 + 4 * sr * sr, 1e-15);
+  EXPECT_NEAR(E(2, 2), 1e-4 + 4 * sr * sr, 1e-15);
+  EXPECT_NEAR(E(0, 1), 0.0, 1e-18);
+  EXPECT_NEAR(E(1, 2), 0.0, 1e-18);
+  // Camera c (at the origin), point (0, 0, 1): translation block as given, plus sr_c^2 = 1e-4 on x, y.
+  const Eigen::Matrix3d Ec = extrinsic_point_covariance(rig.cameras[2], Eigen::Vector3d(0, 0, 1));
+  EXPECT_NEAR(Ec(0, 0), 4e-6 + 1e-4, 1e-15);
+  EXPECT_NEAR(Ec(0, 1), 1e-6, 1e-15);
+  EXPECT_NEAR(Ec(2, 2), 4e-6, 1e-15);
+
+  json bad = doc;
+  bad["cameras"][1]["camera_to_world_uncertainty"] = {{"sigma_rotation_deg", -1}, {"sigma_m", 0.1}};
+  bad["cameras"][2]["camera_to_world_uncertainty"]["covariance"][3][3] = -1e-3;
+  bad["cameras"][0]["camera_to_world_uncertainty"] = {{"covariance", {{1, 2}, {3, 4}}}};
+  const auto p = testing::problems_of([&] { parse_rig(bad, "rig.json"); });
+  EXPECT_THAT(p, ::testing::ElementsAre(
+                     "rig.json: /cameras/0/camera_to_world_uncertainty/covariance: expected a 6x6 matrix (6 rows of "
+                     "6 numbers), got [[1,2],[3,4]]",
+                     "rig.json: /cameras/1/camera_to_world_uncertainty/sigma_m: unknown field; expected covariance, "
+                     "or sigma_rotation_deg and sigma_translation_m",
+                     "rig.json: /cameras/1/camera_to_world_uncertainty/sigma_rotation_deg = -1. Expected a number in "
+                     "[0, 10]",
+                     "rig.json: /cameras/2/camera_to_world_uncertainty/covariance: is not positive semi-definite (a "
+                     "variance cannot be negative)"));
+}
+
 }  // namespace
 }  // namespace rgbdflow

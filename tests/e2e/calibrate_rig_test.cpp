@@ -107,11 +107,17 @@ TEST_F(CalibrateRigCommand, RecoversEveryCameraWithinTwoMillimetresAndAFiftiethO
   const Errors abs = errors(after, false);
   EXPECT_LT(abs.max_mm, 6.0) << log_;
   EXPECT_LT(abs.max_deg, 0.1) << log_;
-  // Everything but the transforms is kept.
+  // Everything but the transforms and their uncertainty is kept; the uncertainty is the solve's
+  // covariance in the world frame (6 x 6, variances >= 0; the reference frame adds nothing).
   for (std::size_t i = 0; i < before["cameras"].size(); ++i) {
     json b = before["cameras"][i], a = after["cameras"][i];
-    b.erase("camera_to_world");
-    a.erase("camera_to_world");
+    const json cov = a["camera_to_world_uncertainty"]["covariance"];
+    ASSERT_EQ(cov.size(), 6u) << i;
+    for (int k = 0; k < 6; ++k) EXPECT_GE(cov[k][k].get<double>(), 0.0) << i;
+    for (const char* key : {"camera_to_world", "camera_to_world_uncertainty"}) {
+      b.erase(key);
+      a.erase(key);
+    }
     EXPECT_EQ(a, b) << i;
   }
   // The report: residuals fall to the detection noise, and every camera is calibrated.

@@ -2,7 +2,7 @@
 //
 // A rig lists the cameras: per camera its IR (depth) and RGB intrinsics with their optional lens
 // distortion, the IR->RGB transform, the camera->world extrinsics the pipeline uses
-// ("calibrated"), the raw-disparity model, the depth correction polynomial with its residual
+// ("calibrated") with their uncertainty, the raw-disparity model, the depth correction polynomial with its residual
 // covariance K_n, and simulator-only sensor parameters (true pose, true lenses, bias, noise,
 // interference). Parsing checks every field and reports problems with their JSON pointers.
 #pragma once
@@ -72,12 +72,26 @@ struct CameraSpec {
   Intrinsics ir, rgb;
   RigidTransform ir_to_rgb;        // IR-camera point -> RGB-camera point
   RigidTransform camera_to_world;  // calibrated extrinsics used by the pipeline
+  // How well camera_to_world is known: the covariance of [theta (rad), t (m)], the camera's true
+  // pose being R = exp([theta]x) R_rig, T = T_rig + t (theta a small rotation about the world
+  // axes, through the camera centre). Zero: the extrinsics are taken as exact.
+  Eigen::Matrix<double, 6, 6> camera_to_world_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   KinectDisparityModel disparity;
   DepthCorrection correction;
   bool depth_registered = false;  // depth already given on the RGB grid (TUM data)
   double depth_scale = 0.0;       // >0: depth PNG units per metre (TUM: 5000) instead of raw
   SensorSimulation sim;
 };
+
+// The covariance that the uncertainty of a camera's extrinsics adds to a world point p_w it sees
+// (first order): J C J^T with J = [-[p_w - T]x, I], C = camera_to_world_covariance.
+inline Eigen::Matrix3d extrinsic_point_covariance(const CameraSpec& camera, const Eigen::Vector3d& p_world) {
+  const Eigen::Vector3d r = p_world - camera.camera_to_world.T;
+  Eigen::Matrix<double, 3, 6> J;
+  J.leftCols<3>() << 0.0, r.z(), -r.y(), -r.z(), 0.0, r.x(), r.y(), -r.x(), 0.0;  // -[r]x
+  J.rightCols<3>().setIdentity();
+  return J * camera.camera_to_world_covariance * J.transpose();
+}
 
 struct RGBDFLOW_API Rig {
   std::string name;

@@ -4,6 +4,7 @@
 #include <ceres/manifold.h>
 #include <fmt/format.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
@@ -558,6 +559,55 @@ RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const st
     result.cameras[c].rms_after = after[c];
   }
   return result;
+}
+
+std::vector<Eigen::Matrix<double, 6, 6>> world_covariances(
+    const RigCalibrationResult& result, const std::vector<Eigen::Matrix<double, 6, 6>>& input_covariance,
+    WorldFrame world) {
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  const std::size_t nc = result.cameras.size();
+  if (input_covariance.size() != nc)
+    throw std::invalid_argument("world_covariances: one input covariance per camera expected");
+  Matrix6d frame = Matrix6d::Zero();  // G
+  Eigen::Vector3d pivot = Eigen::Vector3d::Zero();
+  if (world == WorldFrame::kRig) {
+    Matrix6d info = Matrix6d::Zero();
+    bool exact = false;
+    int n = 0;
+    for (std::size_t c = 0; c < nc; ++c) {
+      if (!result.cameras[c].calibrated) continue;
+      pivot += result.cameras[c].camera_to_world.T;
+      ++n;
+      const Eigen::LDLT<Matrix6d> ldlt(input_covariance[c]);
+      if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() <= 0.0) {
+        exact = true;  // a camera known exactly (or along some axis) pins the frame there
+        continue;
+      }
+      info += ldlt.solve(Matrix6d::Identity());
+    }
+    if (n > 0) pivot /= n;
+    if (n > 0 && !exact) frame = info.inverse();
+  } else if (world == WorldFrame::kCamera) {
+    for (std::size_t c = 0; c < nc; ++c)
+      if (result.cameras[c].id == result.anchor) {
+        frame = input_covariance[c];
+        pivot = result.cameras[c].camera_to_world.T;
+      }
+  }
+  std::vector<Matrix6d> out(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    const CameraCalibration& cc = result.cameras[c];
+    if (!cc.calibrated) {
+      out[c] = input_covariance[c];
+      continue;
+    }
+    const Eigen::Vector3d d = cc.camera_to_world.T - pivot;
+    Matrix6d J = Matrix6d::Identity();
+    J.block<3, 3>(3, 0) << 0.0, d.z(), -d.y(), -d.z(), 0.0, d.x(), d.y(), -d.x(), 0.0;  // -[d]x
+    out[c] = cc.covariance + J * frame * J.transpose();
+    out[c] = 0.5 * (out[c] + out[c].transpose());
+  }
+  return out;
 }
 
 }  // namespace rgbdflow::calib

@@ -20,10 +20,10 @@
 //   per camera also tracked_fraction_own_view (denominator: ticks where that camera's bit is set);
 //   fused also tracked_fraction_all = ticks with a valid fused estimate / ticks with truth.
 //   Consistency: NEES = e^T P^-1 e with P the estimate's position covariance in the world (per
-//   camera R P R^T); nees_within_95 = the fraction of the compared ticks whose NEES is within
-//   the 95% chi-square bound for 3 degrees of freedom (7.8147; a covariance that is not positive
-//   definite counts as outside); nees_mean over the ticks with a positive definite P; a covariance that is right gives
-//   about 0.95, one too small less, one too large about 1.0 (nees_mean then far below 3);
+//   camera R P R^T + what the extrinsics' uncertainty adds, extrinsic_point_covariance); nees_within_95 = the fraction
+//   of the compared ticks whose NEES is within the 95% chi-square bound for 3 degrees of freedom (7.8147; a covariance
+//   that is not positive definite counts as outside); nees_mean over the ticks with a positive definite P; a covariance
+//   that is right gives about 0.95, one too small less, one too large about 1.0 (nees_mean then far below 3);
 //   tracked_fraction_consistent = ticks with the markers visible to some camera and a valid
 //   estimate whose NEES is within that bound / ticks visible.
 //   Measured and coasting ticks apart: rms_measured / ticks_measured over the ticks on which the
@@ -155,7 +155,9 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
       (e->measured ? s.measured : s.coasting).add(err);
       if (!measured_only_ || e->measured) {
         s.add(err);
-        const bool consistent = s.add_nees(err, T.R * e->P.topLeftCorner<3, 3>() * T.R.transpose());
+        const bool consistent =
+            s.add_nees(err, T.R * e->P.topLeftCorner<3, 3>() * T.R.transpose() +
+                                extrinsic_point_covariance(rig_->cameras[c], truth->position + err));
         if (visible && consistent) ++s.consistent_visible;
       }
       ++s.valid_any;

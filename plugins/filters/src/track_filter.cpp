@@ -17,6 +17,7 @@ TrackFilter::TrackFilter(const TrackFilterConfig& config) : c_(config), y_(3) {
   if (!(c_.dt > 0)) bad("dt must be > 0");
   if (!(c_.measurement_sigma > 0)) bad("measurement_sigma must be > 0");
   if (!(c_.measurement_scale > 0)) bad("measurement_scale must be > 0");
+  if (!(c_.covariance_scale > 0) || !std::isfinite(c_.covariance_scale)) bad("covariance_scale must be > 0");
   if (!(c_.sigma_floor >= 0)) bad("sigma_floor must be >= 0");
   if (!(c_.focal_px > 0)) bad("focal_px must be > 0");
   if (!(c_.init_position_sigma > 0) || !(c_.init_velocity_sigma > 0)) {

@@ -80,6 +80,9 @@ struct TrackFilterConfig {
   int max_coast = 60;                    // ticks
   double gate = 8.0;                     // Mahalanobis distance; 0 = off
   bool output_predicted = false;
+  // The reported covariance is covariance_scale x the filter's own P (the state and the gains do
+  // not change). The tuning procedure chooses it so that the NEES is consistent (tuning.hpp).
+  double covariance_scale = 1.0;
   RobustHinfTuning rf;  // theta, alpha, n, m1, ... (robust filter only)
 };
 

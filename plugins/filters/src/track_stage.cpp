@@ -26,6 +26,9 @@ void TrackStage::declare(StageSpec<TrackStageOptions>& s) {
   s.param("lateral_px", &O::lateral_px)
       .minimum(0)
       .describe("depth model: lateral noise, px (sigma = z lateral_px / fx)");
+  s.param("covariance_scale", &O::covariance_scale)
+      .exclusive_minimum(0)
+      .describe("reported covariance = this x the filter's P (tuned for a consistent NEES; the track is unchanged)");
   s.param("sigma_floor", &O::sigma_floor).minimum(0).describe("lower bound of every sigma, m");
   s.param("init_velocity_sigma", &O::init_velocity_sigma)
       .exclusive_minimum(0)
@@ -74,6 +77,7 @@ void TrackStage::configure(const TrackStageOptions& options, const StageContext&
   c.dt = 1.0 / options.fps;
   if (ctx.camera >= 0 && ctx.camera_spec().ir.fx > 0) c.focal_px = ctx.camera_spec().ir.fx;
   filter_ = std::make_unique<TrackFilter>(c);
+  covariance_scale_ = c.covariance_scale;
   K_ = ctx.camera >= 0 ? ctx.camera_spec().correction.residual_covariance : Eigen::Matrix3d::Zero();
 }
 
@@ -92,7 +96,7 @@ void TrackStage::process(StageIO& io) {
   if (measured) e->measurement = pose->position;
   if (o.valid) {
     e->x = o.x;
-    e->P = o.P;
+    e->P = covariance_scale_ * o.P;
     e->distance = o.x.head<3>().norm();
   }
   e->rotation = rotation_;

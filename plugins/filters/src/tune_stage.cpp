@@ -66,6 +66,7 @@ class TuneStage final : public StageOf<TuningGrid> {
       if (pose->truth && pose->truth->valid) {
         s.has_truth = true;
         s.truth = rig_->cameras[c].camera_to_world.inverse().apply(pose->truth->position);
+        s.true_frame_truth = rig_->cameras[c].sim.true_camera_to_world.inverse().apply(pose->truth->position);
       }
       sequences_[c].push_back(s);
     }
@@ -89,8 +90,7 @@ class TuneStage final : public StageOf<TuningGrid> {
                         {"ticks", all.size()}};
     std::string md =
         "| filter | motion_model | accel_psd | jerk_psd | measurement_scale | theta | alpha | n_scale | RMS (m) | "
-        "ticks "
-        "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "ticks | covariance_scale |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (MotionModelKind model : {MotionModelKind::kConstantVelocity, MotionModelKind::kConstantAcceleration}) {
       const bool ca = model == MotionModelKind::kConstantAcceleration;
       const std::string model_name = ca ? "constant_acceleration" : "constant_velocity";
@@ -101,12 +101,11 @@ class TuneStage final : public StageOf<TuningGrid> {
         const bool rf = kind == FilterKind::kRobustHinf;
         const TuningResult r = tune_filter(cfg, all, grid_);
         const auto& b = r.best_point;
+        const double cov_scale = consistent_covariance_scale(r.best, all);
         const std::string name = std::string(rf ? "rf" : "kf") + (ca ? "_ca" : "");
-        j[name] = {{"motion_model", model_name},
-                   {"measurement_scale", b.measurement_scale},
-                   {"rms", b.rms},
-                   {"ticks_estimated", b.ticks_estimated},
-                   {"grid_points", r.points.size()}};
+        j[name] = {{"motion_model", model_name},           {"measurement_scale", b.measurement_scale},
+                   {"covariance_scale", cov_scale},        {"rms", b.rms},
+                   {"ticks_estimated", b.ticks_estimated}, {"grid_points", r.points.size()}};
         j[name][ca ? "jerk_psd" : "accel_psd"] = ca ? b.jerk_psd : b.accel_psd;
         if (rf) {
           j[name]["theta"] = b.theta;
@@ -114,15 +113,16 @@ class TuneStage final : public StageOf<TuningGrid> {
           j[name]["n_scale"] = b.n_scale;
         }
         const std::string psd = ca ? fmt::format("- | {}", b.jerk_psd) : fmt::format("{} | -", b.accel_psd);
-        md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {} | {:.5f} | {} |\n", model_name, psd,
-                               b.measurement_scale, b.theta, b.alpha, b.n_scale, b.rms, b.ticks_estimated)
-                 : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} |\n", model_name, psd,
-                               b.measurement_scale, b.rms, b.ticks_estimated);
+        md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {} | {:.5f} | {} | {:.3g} |\n", model_name, psd,
+                               b.measurement_scale, b.theta, b.alpha, b.n_scale, b.rms, b.ticks_estimated, cov_scale)
+                 : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} | {:.3g} |\n", model_name, psd,
+                               b.measurement_scale, b.rms, b.ticks_estimated, cov_scale);
         spdlog::warn(
-            "filters.tune: best {} ({}): {} {}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points)",
+            "filters.tune: best {} ({}): {} {}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points); "
+            "covariance_scale {:.3g}",
             name, model_name, ca ? "jerk_psd" : "accel_psd", ca ? b.jerk_psd : b.accel_psd, b.measurement_scale,
             rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "", b.rms,
-            b.ticks_estimated, r.points.size());
+            b.ticks_estimated, r.points.size(), cov_scale);
       }
     }
     std::ofstream(out_ / "tuning.json") << j.dump(2) << '\n';

@@ -1,6 +1,9 @@
 // Grid-search tuning of the tracking filters; the procedure is described in tuning.hpp.
 #include "tuning.hpp"
 
+#include <Eigen/Cholesky>
+
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -28,6 +31,27 @@ TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const Tun
   p.rms = p.ticks_estimated > 0 ? std::sqrt(sum / static_cast<double>(p.ticks_estimated))
                                 : std::numeric_limits<double>::infinity();
   return p;
+}
+
+double consistent_covariance_scale(const TrackFilterConfig& config, std::span<const TuningSample> samples) {
+  TrackFilterConfig c = config;
+  c.covariance_scale = 1.0;
+  TrackFilter f(c);
+  std::vector<double> nees;
+  for (const TuningSample& s : samples) {
+    const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
+    if (!o.valid || !s.has_truth) continue;
+    const Eigen::LLT<Eigen::Matrix3d> llt(o.P.topLeftCorner<3, 3>());
+    if (llt.info() != Eigen::Success) continue;
+    const Eigen::Vector3d e = o.x.head<3>() - s.true_frame_truth;
+    nees.push_back(e.dot(llt.solve(e)));
+  }
+  if (nees.empty()) return 1.0;
+  // The 95th percentile (nearest rank) onto the 95% bound of chi-square with 3 dof.
+  const auto q = nees.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.95 * static_cast<double>(nees.size())) - 1);
+  std::nth_element(nees.begin(), q, nees.end());
+  constexpr double kChi2Dof3P95 = 7.814727903251178;
+  return std::max(*q / kChi2Dof3P95, 1e-6);
 }
 
 TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples, const TuningGrid& grid) {

@@ -11,7 +11,14 @@
 //                velocity, jerk_psd (m^2/s^5) for constant acceleration
 //     RF only:   x theta x alpha x n_scale (N = n_scale * base n)
 // (the RF axes are ignored for the KF, the jerk_psd axis for constant velocity and the
-// accel_psd axis for constant acceleration). Ties keep the first point in grid order. Tune on a
+// accel_psd axis for constant acceleration). Ties keep the first point in grid order.
+// Then the covariance the tuned filter reports is calibrated: over the same ticks, with the truth
+// in the camera's true frame (so that the rig's own errors, which the rig's uncertainty accounts
+// for, do not enter), NEES_k = e_k^T P_k^-1 e_k (P_k the 3 x 3 position block), and
+//     covariance_scale = q95(NEES_k) / 7.81473  (q95: the 95th percentile, nearest rank; 7.81473
+//                        the 95% point of chi-square with 3 dof),
+// so that 95% of the ticks are within the 95% bound with the scaled covariance, as they are for
+// a consistent one. Tune on a
 // scenario that is NOT the evaluation one (other seed, other motion), then put the chosen values
 // into the graphs or the stage defaults.
 #pragma once
@@ -29,7 +36,8 @@ struct TuningSample {
   bool measured = false;
   Eigen::Vector3d measurement = Eigen::Vector3d::Zero();
   bool has_truth = false;
-  Eigen::Vector3d truth = Eigen::Vector3d::Zero();
+  Eigen::Vector3d truth = Eigen::Vector3d::Zero();             // moved into the camera frame with the rig
+  Eigen::Vector3d true_frame_truth = Eigen::Vector3d::Zero();  // with the camera's true pose
 };
 
 // The grid axes; the defaults are the filters.tune stage's.
@@ -58,6 +66,10 @@ struct TuningResult {
 
 // Position RMS of one configuration over a sequence (definition above).
 TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const TuningSample> samples);
+
+// covariance_scale for `config` over a sequence (definition above); 1 when no tick has an
+// estimate, truth and a positive definite P.
+double consistent_covariance_scale(const TrackFilterConfig& config, std::span<const TuningSample> samples);
 
 // Grid search; throws std::invalid_argument on an empty grid axis or an empty sequence.
 TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples, const TuningGrid& grid);

@@ -259,6 +259,7 @@ void CovarianceIntersection::fuse(std::span<const CameraEstimate> inputs, Fusion
       const CameraEstimate& e = inputs[static_cast<std::size_t>(used_[best])];
       out.mean = e.mean;
       out.covariance = e.covariance;
+      out.covariance_independent = e.covariance;
       out.weights[static_cast<std::size_t>(used_[best])] = 1.0;
       return;
     }
@@ -317,6 +318,10 @@ void CovarianceIntersection::combine(std::span<const CameraEstimate> inputs, Fus
   out.covariance.setIdentity(d_, d_);
   llt_.solveInPlace(out.covariance);  // P
   llt_.solveInPlace(out.mean);        // x = P sum w_n I_n x_n (eq. 44)
+  tmp_.setZero();
+  for (std::size_t j = 0; j < k; ++j) tmp_ += (w_[j] * w_[j]) * info_[j];
+  tmp2_.noalias() = tmp_ * out.covariance;  // two products, no temporary
+  out.covariance_independent.noalias() = out.covariance * tmp2_;
 }
 
 void transform_to_world(const RigidTransform& tf, Eigen::VectorXd& mean, Eigen::MatrixXd& covariance) {

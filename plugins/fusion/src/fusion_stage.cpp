@@ -14,6 +14,13 @@ void FusionStage::declare(StageSpec<FusionStageOptions>& s) {
   s.output(fused_, "fused", "fused position (world frame), weights per rig camera");
   s.param("hold_last", &FusionStageOptions::hold_last)
       .describe("with no camera: carry the last fused position (valid=false)");
+  s.choice("covariance",
+           Choices<FusedCovariance>{{"independent", FusedCovariance::kIndependent},
+                                    {"intersection", FusedCovariance::kIntersection}},
+           &FusionStageOptions::covariance)
+      .describe(
+          "reported covariance: of the fused position with independent camera errors, or the rule's own "
+          "(CI: a bound for any correlation)");
   s.param("max_coast_s", &FusionStageOptions::max_coast_s)
       .minimum(0)
       .describe("s of prediction without any camera measuring, after which the track is lost (not reported)");
@@ -27,6 +34,7 @@ void FusionStage::configure(const FusionStageOptions& options, const StageContex
   rig_ = ctx.rig;
   ci_.set_rule(fixed_rule_ ? *fixed_rule_ : options.rule);
   hold_last_ = options.hold_last;
+  covariance_ = options.covariance;
   max_coast_s_ = options.max_coast_s;
   max_sigma_m_ = options.max_sigma_m;
   lost_ = true;
@@ -58,12 +66,15 @@ void FusionStage::process(StageIO& io) {
     in.valid = true;
     in.mean = e->x.head<3>();
     in.covariance = e->P.topLeftCorner<3, 3>();
-    transform_to_world(T, in);            // R x + T, R P R^T
+    transform_to_world(T, in);  // R x + T, R P R^T
+    in.covariance += extrinsic_point_covariance(rig_->cameras[c], in.mean);
     in.K = T.R * e->K * T.R.transpose();  // K_n in the world frame
     in.distance = e->distance;            // Z_n
     measured = measured || e->measured;
   }
   ci_.fuse(inputs_, out_);
+  const Eigen::MatrixXd& fused_P =
+      covariance_ == FusedCovariance::kIndependent ? out_.covariance_independent : out_.covariance;
   f->weights.assign(n, 0.0);
   if (out_.has_estimate && !started_) {  // the first estimate starts the coasting clock
     started_ = true;
@@ -78,8 +89,7 @@ void FusionStage::process(StageIO& io) {
     if (started_) f->coast_s = f->stamp - last_measured_stamp_;  // also while lost
     if (out_.has_estimate && !lost_) {
       const double sigma = std::sqrt(std::max(
-          0.0,
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(out_.covariance, Eigen::EigenvaluesOnly).eigenvalues()(2)));
+          0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(fused_P, Eigen::EigenvaluesOnly).eigenvalues()(2)));
       if (f->coast_s > max_coast_s_ || !(sigma <= max_sigma_m_))
         lost_ = true;
       else
@@ -91,7 +101,7 @@ void FusionStage::process(StageIO& io) {
   if (f->status != TrackStatus::kLost) {
     f->valid = true;
     f->position = out_.mean;
-    f->P = out_.covariance;
+    f->P = fused_P;
     f->cameras_used = out_.used;
     std::size_t best = n;
     for (std::size_t c = 0; c < n; ++c) {

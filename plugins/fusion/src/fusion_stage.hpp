@@ -2,10 +2,13 @@
 // CovarianceIntersection (covariance_intersection.hpp has the rules).
 //
 // Per tick, for every camera c of the rig with a valid TrackEstimate (camera frame):
-//   position x_c = R_c x + T_c, covariance R_c P_pos R_c^T (P_pos the 3 x 3 position block),
+//   position x_c = R_c x + T_c, covariance R_c P_pos R_c^T + E_c(x_c) (P_pos the 3 x 3 position
+//   block, E_c what the uncertainty of the camera's extrinsics adds: extrinsic_point_covariance),
 //   K_c -> R_c K_c R_c^T, Z_c = estimate.distance, with (R_c, T_c) = rig camera_to_world
 //   (the calibrated extrinsics); cameras without a valid estimate (or unconnected) get weight 0.
-// Output (world frame): the fused position and covariance, FusedEstimate.weights one per rig
+// Output (world frame): the fused position and covariance (param covariance: "independent", the
+// covariance of the fused position with the cameras' errors independent, or "intersection", the
+// rule's P), FusedEstimate.weights one per rig
 // camera (CI rules: sum 1 over the cameras used; naive: 1 for each camera used;
 // nearest_camera: 1 for the chosen one), cameras_used, the orientation of the camera with the
 // largest weight (first on ties) moved into the world (R_c * rotation, as a quaternion), the
@@ -29,9 +32,16 @@
 
 namespace rgbdflow::fusion {
 
+// Which covariance a fused estimate reports (the mean is the same).
+enum class FusedCovariance {
+  kIndependent,   // of the fused mean, the cameras' errors taken as independent (FusionOutput)
+  kIntersection,  // the rule's own P (CI: an upper bound for any correlation between the cameras)
+};
+
 // The fusion stages' parameters.
 struct FusionStageOptions {
   WeightRule rule = WeightRule::kPKZ;  // fusion.ci only; the other stages fix their rule
+  FusedCovariance covariance = FusedCovariance::kIndependent;
   bool hold_last = false;
   double max_coast_s = 1.0;   // s of prediction only before the track is declared lost
   double max_sigma_m = 0.05;  // m: largest position standard deviation still reported
@@ -57,6 +67,7 @@ class FusionStage : public StageOf<FusionStageOptions> {
   std::vector<std::shared_ptr<const TrackEstimate>> est_;  // this tick's inputs
   FusionOutput out_;
   bool hold_last_ = false;
+  FusedCovariance covariance_ = FusedCovariance::kIndependent;
   double max_coast_s_ = 1.0, max_sigma_m_ = 0.05;
   bool lost_ = true;      // declared lost, and no camera has measured since
   bool started_ = false;  // an estimate has been seen

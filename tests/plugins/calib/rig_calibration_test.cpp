@@ -322,5 +322,50 @@ TEST(CalibrateRig, ReportedUncertaintyMatchesTheSpreadOverRepeats) {
   EXPECT_LT(ratio_r, 1.4);
 }
 
+TEST(WorldCovariances, AddTheWorldFramesUncertaintyMovedToEachCamera) {
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  // a (the anchor, at the origin) and b (2 m along x) calibrated, c not; b is known to 1e-6
+  // (each axis, rotation and translation) relative to a. Every input: rotation 1e-4, translation 4e-4.
+  RigCalibrationResult r;
+  r.anchor = "a";
+  r.cameras.resize(3);
+  r.cameras[0].id = "a";
+  r.cameras[1].id = "b";
+  r.cameras[2].id = "c";
+  r.cameras[0].calibrated = r.cameras[1].calibrated = true;
+  r.cameras[1].camera_to_world.T = {2, 0, 0};
+  r.cameras[1].covariance = 1e-6 * Matrix6d::Identity();
+  Matrix6d in = Matrix6d::Zero();
+  in.diagonal() << 1e-4, 1e-4, 1e-4, 4e-4, 4e-4, 4e-4;
+  const std::vector<Matrix6d> input{in, in, 3.0 * in};
+
+  // The anchor keeps its pose: the frame is as uncertain as the anchor was. At b, 2 m away, a frame
+  // rotation theta_z moves b by 2 theta_z along y, theta_y by -2 theta_y along z.
+  auto w = world_covariances(r, input, WorldFrame::kCamera);
+  EXPECT_TRUE(w[0].isApprox(in, 1e-12));
+  EXPECT_NEAR(w[1](0, 0), 1e-6 + 1e-4, 1e-15);         // rotation
+  EXPECT_NEAR(w[1](3, 3), 1e-6 + 4e-4, 1e-15);         // translation x: no lever arm
+  EXPECT_NEAR(w[1](4, 4), 1e-6 + 4e-4 + 4e-4, 1e-15);  // y: + (2 m)^2 1e-4
+  EXPECT_NEAR(w[1](5, 5), 1e-6 + 4e-4 + 4e-4, 1e-15);  // z
+  EXPECT_NEAR(w[1](4, 2), 2e-4, 1e-15);                // t_y with theta_z
+  EXPECT_NEAR(w[1](5, 1), -2e-4, 1e-15);               // t_z with theta_y
+  EXPECT_TRUE(w[2].isApprox(3.0 * in, 1e-12));         // not calibrated: as it came
+
+  // The existing rig's frame: the fit to a and b, half their covariance, about their mean (1, 0, 0).
+  w = world_covariances(r, input, WorldFrame::kRig);
+  EXPECT_NEAR(w[0](0, 0), 0.5e-4, 1e-15);
+  EXPECT_NEAR(w[0](4, 4), 2e-4 + 0.5e-4, 1e-15);  // 1 m lever arm
+  EXPECT_NEAR(w[1](4, 4), 1e-6 + 2e-4 + 0.5e-4, 1e-15);
+  EXPECT_NEAR(w[1](3, 3), 1e-6 + 2e-4, 1e-15);
+  // An input known exactly pins the frame.
+  w = world_covariances(r, {Matrix6d::Zero(), in, in}, WorldFrame::kRig);
+  EXPECT_TRUE(w[1].isApprox(r.cameras[1].covariance, 1e-12));
+  // Floor and reference frames: the relative covariance only.
+  w = world_covariances(r, input, WorldFrame::kFloor);
+  EXPECT_TRUE(w[0].isZero());
+  EXPECT_TRUE(w[1].isApprox(r.cameras[1].covariance, 1e-12));
+  EXPECT_THROW(world_covariances(r, {in}, WorldFrame::kRig), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace rgbdflow::calib

@@ -83,6 +83,49 @@ TEST(CovarianceIntersection, PaperWeightsForThreeCamerasByHand) {
   EXPECT_NEAR(p.covariance(0, 0), 1.0 / (15.0 / 36 + 12.0 / 36 / 2 + 9.0 / 36 / 3), 1e-14);
 }
 
+TEST(CovarianceIntersection, IndependentCovarianceByHandAndBySampling) {
+  // Trace information, P_1 = I, P_2 = 4 I: w = (0.8, 0.2), P = I / 0.85; the gains are
+  // G_1 = 0.8 / 0.85 and G_2 = 0.05 / 0.85, so cov = (0.64 + 4 * 0.0025) / 0.7225 = 0.65 / 0.7225.
+  const auto two = fuse(WeightRule::kTraceInformation, {est({0, 0, 0}, {1, 1, 1}), est({1, 1, 1}, {4, 4, 4})});
+  EXPECT_TRUE(two.covariance.isApprox(Eigen::Matrix3d::Identity() / 0.85, 1e-12));
+  EXPECT_TRUE(two.covariance_independent.isApprox(Eigen::Matrix3d::Identity() * (0.65 / 0.7225), 1e-12));
+  // Naive fusion is the independent one already; nearest_camera reports the camera's own.
+  const auto naive = fuse(WeightRule::kNaive, {est({0, 0, 0}, {1, 2, 3}), est({1, 1, 1}, {4, 4, 4})});
+  EXPECT_TRUE(naive.covariance_independent.isApprox(naive.covariance, 1e-12));
+  const auto nearest = fuse(WeightRule::kNearestCamera, {est({0, 0, 0}, {1, 2, 3}, 2.0), est({1, 1, 1}, {4, 4, 4})});
+  EXPECT_TRUE(nearest.covariance_independent.isApprox(nearest.covariance, 1e-12));
+
+  // Three correlated-axis inputs with independent errors drawn from their covariances: the sample
+  // covariance of the fused mean matches covariance_independent (the weights depend only on P).
+  std::vector<CameraEstimate> in;
+  std::vector<Eigen::Matrix3d> L;
+  std::mt19937 rng(7);
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Random();
+    CameraEstimate e = est(Eigen::Vector3d::Zero(), {1, 1, 1}, 1.0 + i, 0.1 * i);
+    e.covariance = A * A.transpose() + (0.2 + i) * Eigen::Matrix3d::Identity();
+    L.push_back(Eigen::LLT<Eigen::Matrix3d>(Eigen::Matrix3d(e.covariance)).matrixL());
+    in.push_back(e);
+  }
+  CovarianceIntersection ci(WeightRule::kPKZ);
+  FusionOutput out;
+  ci.fuse(in, out);
+  const Eigen::Matrix3d expected = out.covariance_independent;
+  EXPECT_LT(expected.trace(), out.covariance.trace());  // CI's bound is looser
+  std::normal_distribution<double> g;
+  Eigen::Matrix3d sample = Eigen::Matrix3d::Zero();
+  const int n = 40000;
+  for (int k = 0; k < n; ++k) {
+    for (int i = 0; i < 3; ++i) in[i].mean = L[i] * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    ci.fuse(in, out);
+    const Eigen::Vector3d x = out.mean;
+    sample += x * x.transpose() / n;
+  }
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(sample(r, c), expected(r, c), 0.03 * std::sqrt(expected(r, r) * expected(c, c))) << r << "," << c;
+}
+
 TEST(CovarianceIntersection, NaiveOnDiagonalCases) {
   // Equal 2 I, means 0 and 2: P = I, x = 1.
   auto out = fuse(WeightRule::kNaive, {est({0, 0, 0}, {2, 2, 2}), est({2, 2, 2}, {2, 2, 2})});

@@ -48,7 +48,8 @@ std::shared_ptr<const FusedEstimate> fused(const std::vector<MessagePtr>& out) {
 }
 
 TEST(FusionCiStage, ImprovedFastGivesTheReferenceWorldPosition) {
-  StageRunner r(plugin_registry(kLib), "fusion.ci", {{"rule", "improved_fast"}}, rig3());
+  StageRunner r(plugin_registry(kLib), "fusion.ci", {{"rule", "improved_fast"}, {"covariance", "intersection"}},
+                rig3());
   auto truth = std::make_shared<GroundTruth>();
   auto f = fused(r.tick(0, two_estimates(3, 4, truth)));
   ASSERT_TRUE(f->valid);
@@ -72,7 +73,9 @@ TEST(FusionCiStage, ImprovedFastGivesTheReferenceWorldPosition) {
 
 TEST(FusionCiStage, PkzWeightsByHand) {
   StageRunner r(plugin_registry(kLib), "fusion.ci", nlohmann::json::object(), rig3());  // default rule pkz
+  StageRunner ri(plugin_registry(kLib), "fusion.ci", {{"covariance", "intersection"}}, rig3());
   auto f = fused(r.tick(0, two_estimates(1, 2, nullptr)));
+  auto fi = fused(ri.tick(0, two_estimates(1, 2, nullptr)));
   // s1 = tr(P1) + tr(K1) + Z1 = 15 + 0 + 1, s2 = 24 + 0 + 2, S = 42, N = 2:
   // w_n = (S - s_n) / ((N - 1) S): w1 = 26/42, w2 = 16/42.
   const double w1 = 26.0 / 42, w2 = 16.0 / 42;
@@ -82,7 +85,12 @@ TEST(FusionCiStage, PkzWeightsByHand) {
   for (int i = 0; i < 3; ++i) {
     const double p = 1.0 / (w1 / a[i] + w2 / b[i]);  // diagonal CI per axis
     EXPECT_NEAR(f->position(i), p * (w1 * x1[i] / a[i] + w2 * x2[i] / b[i]), 1e-12) << i;
-    EXPECT_NEAR(f->P(i, i), p, 1e-12) << i;
+    EXPECT_NEAR(fi->position(i), f->position(i), 1e-12) << i;
+    EXPECT_NEAR(fi->P(i, i), p, 1e-12) << i;  // CI's own
+    // The default, independent errors: x = g1 x1 + g2 x2 with g_n = p w_n / P_n, so
+    // var = g1^2 a + g2^2 b.
+    const double g1 = p * w1 / a[i], g2 = p * w2 / b[i];
+    EXPECT_NEAR(f->P(i, i), g1 * g1 * a[i] + g2 * g2 * b[i], 1e-12) << i;
   }
 }
 

@@ -79,8 +79,9 @@ struct CameraCalibration {
   int outliers = 0;                // marker observations left out of the final solve
   double rms_before = std::numeric_limits<double>::quiet_NaN();  // m, see calibrate_rig
   double rms_after = std::numeric_limits<double>::quiet_NaN();
-  // Covariance of the transform relative to the anchor: [rotation (rad, small angles about the
-  // world axes, applied after the transform), translation (m)]. Zero for the anchor.
+  // Covariance of the transform relative to the anchor: [rotation (rad), translation (m)], the
+  // true transform being R = exp([theta]x) R, T = T + t (theta about the world axes through the
+  // camera centre; rig.hpp's camera_to_world_covariance). Zero for the anchor.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   std::vector<std::string> neighbours;  // cameras it shares enough views with
 
@@ -126,5 +127,17 @@ RigidTransform absolute_orientation(const std::vector<Eigen::Vector3d>& src, con
 RigCalibrationResult calibrate_rig(const std::vector<std::string>& ids, const std::vector<RigidTransform>& initial,
                                    const std::vector<TriangleView>& views,
                                    const std::vector<ReferenceMarkers>& reference, const CalibrationOptions& options);
+
+// Each camera's covariance in the world frame as written (rig.hpp's camera_to_world_covariance):
+// its covariance relative to the anchor plus the world frame's own uncertainty G moved to the
+// camera, first order: J G J^T, J = [[I, 0], [-[T_c - p]x, I]] for a frame rotation about p.
+// `input_covariance` (one per camera): how well the transforms the calibration started from were
+// known. kRig: the frame is the fit to those transforms, G = (sum C_i^-1)^-1 over the calibrated
+// cameras (0 when any of them is exact), about their mean position; kCamera: the anchor's input
+// covariance, about the anchor; kFloor, kReference: G = 0 (the frame is as good as the path or the
+// reference markers, which the solve does not model). Cameras not calibrated keep their input.
+std::vector<Eigen::Matrix<double, 6, 6>> world_covariances(
+    const RigCalibrationResult& result, const std::vector<Eigen::Matrix<double, 6, 6>>& input_covariance,
+    WorldFrame world);
 
 }  // namespace rgbdflow::calib

@@ -75,7 +75,11 @@ struct CameraEstimate {
 struct FusionOutput {
   bool has_estimate = false;
   Eigen::VectorXd mean;
-  Eigen::MatrixXd covariance;
+  Eigen::MatrixXd covariance;  // the rule's P (CI: conservative for any correlation of the inputs)
+  // The covariance of `mean` if the inputs' errors are independent: mean = sum G_n x_n with the
+  // gains G_n = P w_n I_n, so cov = sum G_n P_n G_n^T = P (sum w_n^2 I_n) P (naive and
+  // nearest_camera: their P).
+  Eigen::MatrixXd covariance_independent;
   std::vector<double> weights;  // one per input, 0 for the excluded ones
   int used = 0;                 // number of valid inputs used
 };
