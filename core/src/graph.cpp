@@ -3,6 +3,8 @@
 #include "graph_phases.hpp"
 #include "json_util.hpp"
 
+#include <rgbdflow/json_file.hpp>
+
 #include <fmt/format.h>
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
@@ -449,6 +451,23 @@ GraphDocument load_graph_document(const fs::path& file) {
   return doc;
 }
 
+namespace {
+
+// The value of "--set key=TEXT": JSON when TEXT is JSON, else the text itself (a string). JSON
+// that a document must not hold (too deep, duplicate keys, 1e400) is a problem, as in a file.
+json override_value(const std::string& text, const std::string& where, std::vector<Problem>& problems) {
+  if (!json::accept(text)) return text;
+  try {
+    return parse_json(text, "command line");
+  } catch (const InputError& e) {
+    for (const auto& p : e.problems())
+      problems.push_back({"command line", where, (p.pointer.empty() ? "" : "value" + p.pointer + ": ") + p.message});
+    return nullptr;
+  }
+}
+
+}  // namespace
+
 void add_overrides(GraphDocument& doc, const std::vector<std::string>& sets) {
   std::vector<Problem> problems;
   for (const auto& s : sets) {
@@ -456,8 +475,7 @@ void add_overrides(GraphDocument& doc, const std::vector<std::string>& sets) {
     const auto dot = s.find('.');
     if (eq != std::string::npos && s.substr(0, eq) == "cameras") {  // the top-level "cameras"
       const std::string text = s.substr(eq + 1);
-      json value = json::parse(text, nullptr, false);
-      if (value.is_discarded()) value = text;  // k0,k1 or [k0, k1]
+      json value = override_value(text, "--set cameras", problems);  // k0,k1 or [k0, k1] stay text
       if (const auto ids = value.is_array() || value.is_string() ? camera_list(value) : std::nullopt) {
         doc.cameras = *ids;
         doc.cameras_origin = {"command line", "--set cameras"};
@@ -483,8 +501,7 @@ void add_overrides(GraphDocument& doc, const std::vector<std::string>& sets) {
     }
     const std::string key = s.substr(0, eq);
     const std::string text = s.substr(eq + 1);
-    json value = json::parse(text, nullptr, false);
-    if (value.is_discarded()) value = text;
+    json value = override_value(text, "--set " + key, problems);
     doc.sets.emplace_back(key, value);
     doc.set_origins.push_back({"command line", "--set " + key});
   }

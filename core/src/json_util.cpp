@@ -1,8 +1,11 @@
 #include "json_util.hpp"
 
+#include <rgbdflow/json_file.hpp>
+
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -23,29 +26,168 @@ std::pair<std::size_t, std::size_t> line_column(const std::string& text, std::si
   return {line, col};
 }
 
+namespace {
+
+// RFC 6901: "~" -> "~0", "/" -> "~1".
+std::string pointer_token(const std::string& key) {
+  std::string t;
+  for (char c : key) {
+    if (c == '~')
+      t += "~0";
+    else if (c == '/')
+      t += "~1";
+    else
+      t += c;
+  }
+  return t;
+}
+
+// Builds the document like nlohmann's own DOM parser, and stops at the first value that a
+// document must not hold (too deep, a duplicate key, an overflowing number), with its pointer.
+class CheckedDomBuilder {
+ public:
+  json root;
+  std::string error_pointer, error_message;  // a semantic problem
+  bool syntax_error = false;
+  std::size_t syntax_byte = 0;
+  std::string syntax_what;
+
+  bool null() { return put(nullptr); }
+  bool boolean(bool b) { return put(b); }
+  bool number_integer(json::number_integer_t v) { return put(v); }
+  bool number_unsigned(json::number_unsigned_t v) { return put(v); }
+  bool number_float(json::number_float_t v, const std::string& text) {
+    prepare();
+    if (!std::isfinite(v))
+      return fail(fmt::format("= {}. Expected a number within the range of a double (magnitude below 1.8e308)", text));
+    return put(v);
+  }
+  bool string(std::string& s) { return put(std::move(s)); }
+  bool binary(json::binary_t& b) { return put(std::move(b)); }
+  bool start_object(std::size_t) { return open(json::object()); }
+  bool start_array(std::size_t) { return open(json::array()); }
+  bool key(std::string& k) {
+    tokens_.back() = pointer_token(k);
+    if (stack_.back()->contains(k))
+      return fail(fmt::format("duplicate key \"{}\": the object already has this field (remove one of them)", k));
+    key_ = std::move(k);
+    return true;
+  }
+  bool end_object() { return close(); }
+  bool end_array() { return close(); }
+  bool parse_error(std::size_t byte, const std::string& token, const nlohmann::detail::exception& e) {
+    if (e.id == 406) {  // out_of_range.406: the parser found a number that overflows a double
+      prepare();
+      return fail(fmt::format("= {}. Expected a number within the range of a double (magnitude below 1.8e308)", token));
+    }
+    syntax_error = true;
+    syntax_byte = byte;
+    syntax_what = e.what();
+    return false;
+  }
+
+ private:
+  // The pointer of the value about to be added (an array's next index is its size).
+  void prepare() {
+    if (!stack_.empty() && stack_.back()->is_array()) tokens_.back() = std::to_string(stack_.back()->size());
+  }
+  std::string pointer() const {
+    std::string p;
+    for (const auto& t : tokens_) p += "/" + t;
+    return p;
+  }
+  bool fail(std::string message) {
+    error_pointer = pointer();
+    error_message = std::move(message);
+    return false;
+  }
+  json* insert(json v) {
+    if (stack_.empty()) {
+      root = std::move(v);
+      return &root;
+    }
+    json& top = *stack_.back();
+    if (top.is_array()) {
+      top.push_back(std::move(v));
+      return &top.back();
+    }
+    json& slot = top[key_];
+    slot = std::move(v);
+    return &slot;
+  }
+  bool put(json v) {
+    prepare();
+    insert(std::move(v));
+    return true;
+  }
+  bool open(json container) {
+    prepare();
+    if (stack_.size() >= kMaxJsonDepth)
+      return fail(fmt::format("nested deeper than {} levels of objects and arrays (the limit for any JSON document)",
+                              kMaxJsonDepth));
+    stack_.push_back(insert(std::move(container)));
+    tokens_.emplace_back();
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    tokens_.pop_back();
+    return true;
+  }
+
+  std::vector<json*> stack_;         // the open containers, outermost first
+  std::vector<std::string> tokens_;  // per open container, the pointer token of its current element
+  std::string key_;
+};
+
+}  // namespace
+
+json read_json_file(const std::filesystem::path& file) { return rgbdflow::read_json_file(file); }
+
+}  // namespace rgbdflow::detail
+
+namespace rgbdflow {
+
+using nlohmann::json;
+
+json parse_json(const std::string& text, const std::string& label) {
+  detail::CheckedDomBuilder builder;
+  // JSON with comments: `//` to the end of the line and `/* ... */` count as whitespace. The
+  // parser's byte offsets still count them, so positions are those of the file as written.
+  if (json::sax_parse(text, &builder, json::input_format_t::json, /*strict=*/true, /*ignore_comments=*/true))
+    return std::move(builder.root);
+  if (!builder.syntax_error) throw InputError(label, builder.error_pointer, builder.error_message);
+  // nlohmann reports the byte just past the offending token; point at the token itself.
+  const std::size_t at = builder.syntax_byte > 0 ? builder.syntax_byte - 1 : 0;
+  const auto [line, col] = detail::line_column(text, at);
+  std::string what = builder.syntax_what;
+  // "[json.exception.parse_error.101] parse error at line 3, column 5: syntax error while
+  // parsing object - ..." -> keep the part after the location.
+  if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
+  if (what.starts_with("syntax error while parsing "))
+    what = what.substr(std::string("syntax error while parsing ").size());
+  throw InputError(fmt::format("{}:{}:{}", label, line, col), "", "JSON syntax error: " + what);
+}
+
 json read_json_file(const std::filesystem::path& file) {
+  // A device or a pipe (/dev/zero, a FIFO) would be read forever; a JSON document is a file.
+  std::error_code ec;
+  const auto st = std::filesystem::status(file, ec);
+  if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw InputError(file.string(), "", "not a regular file (expected a JSON file)");
+  if (!ec && std::filesystem::is_regular_file(st) && std::filesystem::file_size(file, ec) > kMaxJsonFileBytes)
+    throw InputError(file.string(), "",
+                     fmt::format("larger than {} MiB (the limit for a JSON document)", kMaxJsonFileBytes >> 20));
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string(), "", "cannot read the file (does it exist?)");
   std::stringstream ss;
   ss << in.rdbuf();
-  const std::string text = ss.str();
-  try {
-    // JSON with comments: `//` to the end of the line and `/* ... */` count as whitespace. The
-    // parser's byte offsets still count them, so positions are those of the file as written.
-    return json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
-    // nlohmann reports the byte just past the offending token; point at the token itself.
-    const std::size_t at = e.byte > 0 ? e.byte - 1 : 0;
-    const auto [line, col] = line_column(text, at);
-    std::string what = e.what();
-    // "[json.exception.parse_error.101] parse error at line 3, column 5: syntax error while
-    // parsing object - ..." -> keep the part after the location.
-    if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
-    if (what.starts_with("syntax error while parsing "))
-      what = what.substr(std::string("syntax error while parsing ").size());
-    throw InputError(fmt::format("{}:{}:{}", file.string(), line, col), "", "JSON syntax error: " + what);
-  }
+  return parse_json(ss.str(), file.string());
 }
+
+}  // namespace rgbdflow
+
+namespace rgbdflow::detail {
 
 std::string short_dump(const json& v) {
   std::string s = v.dump();

@@ -13,8 +13,9 @@
 
 namespace rgbdflow::detail {
 
-// Parses a JSON file (graphs, rigs), comments allowed (`//` and `/* */`); throws InputError
-// "file:LINE:COL: JSON syntax error: ..." or "file: cannot read".
+// rgbdflow::read_json_file (json_file.hpp): comments allowed, bounded depth, no duplicate keys, no
+// overflowing numbers; throws InputError "file:LINE:COL: JSON syntax error: ...", "file: /pointer:
+// ..." or "file: cannot read".
 nlohmann::json read_json_file(const std::filesystem::path& file);
 // Line and column (1-based) of a byte offset in a text.
 std::pair<std::size_t, std::size_t> line_column(const std::string& text, std::size_t offset);
