@@ -5,6 +5,7 @@
 
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>
+#include <rgbdflow/json_file.hpp>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -94,7 +95,30 @@ struct RunArgs {
   bool quiet = false;
 };
 
+// Output paths that cannot be written are bad input (exit 2), reported before the run rather
+// than after it: --out must be a folder (or absent: it is created), --stats and --trace must name
+// a file in a folder that exists (or in --out).
+void check_output_paths(const RunArgs& a) {
+  std::vector<Problem> problems;
+  std::error_code ec;
+  const fs::path out = fs::path(a.out).lexically_normal();
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    problems.push_back({"command line", "--out " + a.out, "exists and is not a folder (expected an output folder)"});
+  for (const auto& [flag, value] : {std::pair{"--stats", &a.stats}, std::pair{"--trace", &a.trace}}) {
+    if (value->empty()) continue;
+    const fs::path file = fs::path(*value).lexically_normal();
+    const fs::path dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
+    if (fs::is_directory(file, ec))
+      problems.push_back({"command line", std::string(flag) + " " + *value, "is a folder (expected a file name)"});
+    else if (dir != out && !fs::is_directory(dir, ec))
+      problems.push_back({"command line", std::string(flag) + " " + *value,
+                          fmt::format("the folder {} does not exist", dir.string())});
+  }
+  if (!problems.empty()) throw InputError(std::move(problems));
+}
+
 int run_command(const GlobalOptions& g, const RunArgs& a) {
+  check_output_paths(a);
   auto registry = make_registry(g);
   Graph graph = load_graph(a.graph, a.sets, *registry);
   RunOptions opt;
@@ -244,10 +268,8 @@ void register_graph_commands(CLI::App& app, GlobalOptions& g) {
       Graph graph = load_graph(da->graph, da->sets, *registry);
       json stats;
       if (!da->stats.empty()) {
-        std::ifstream in(da->stats);
-        if (!in) throw InputError(da->stats, "", "cannot read the statistics file");
-        stats = json::parse(in, nullptr, false);
-        if (stats.is_discarded()) throw InputError(da->stats, "", "not a JSON statistics file");
+        stats = read_json_file(da->stats);
+        if (!stats.is_object()) throw InputError(da->stats, "", "not a JSON statistics file (expected an object)");
       }
       std::cout << to_dot(graph, da->stats.empty() ? nullptr : &stats);
       return kExitOk;

@@ -7,6 +7,7 @@
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/filters/filter_replay.hpp>
 #include <rgbdflow/graph.hpp>
+#include <rgbdflow/json_file.hpp>
 #include <rgbdflow/rig.hpp>
 
 #include <fmt/format.h>
@@ -277,8 +278,9 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
   }
   std::cout << md;
   fs::create_directories(a.out);
-  std::ofstream(fs::path(a.out) / "tables.md") << md;
-  std::ofstream(fs::path(a.out) / "tables.json") << json{{"spec", a.spec}, {"tables", tables_json}}.dump(2) << '\n';
+  write_file_atomically(fs::path(a.out) / "tables.md", md);
+  write_file_atomically(fs::path(a.out) / "tables.json",
+                        json{{"spec", a.spec}, {"tables", tables_json}}.dump(2) + '\n');
   std::cerr << fmt::format("ablate: tables written to {}/tables.md and tables.json\n", a.out);
   return kExitOk;
 }
@@ -286,17 +288,14 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
 }  // namespace
 
 nlohmann::json read_json(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  if (!in) throw InputError(p.string(), "", "cannot read the file (does it exist?)");
-  json j = json::parse(in, nullptr, false, /*ignore_comments=*/true);  // like graph and rig files
-  if (j.is_discarded()) throw InputError(p.string(), "", "not valid JSON");
-  return j;
+  return read_json_file(p);  // like graph and rig files: comments, bounded depth, no duplicate keys
 }
 
 void register_tool_commands(CLI::App& app, GlobalOptions& g) {
   // filter-replay --------------------------------------------------------------------------------
   struct ReplayArgs {
     std::string filter, config, measurements, out;
+    bool allow_empty = false;
   };
   auto ra = std::make_shared<ReplayArgs>();
   auto* replay = app.add_subcommand(
@@ -314,10 +313,14 @@ void register_tool_commands(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::ExistingFile);
   replay->add_option("--measurements", ra->measurements, "CSV of measurements")->required()->check(CLI::ExistingFile);
   replay->add_option("--out", ra->out, "CSV to write")->required();
+  replay->add_flag("--allow-empty", ra->allow_empty,
+                   "A measurements file without rows is not an error (the output has only its header)");
   replay->callback([&g, ra] {
     g.exit_code = guarded([&] {
       return input_errors_as_exit_2([&] {
-        filters::run_filter_replay(ra->filter, ra->config, ra->measurements, ra->out);
+        const std::string warning =
+            filters::run_filter_replay(ra->filter, ra->config, ra->measurements, ra->out, ra->allow_empty);
+        if (!warning.empty()) std::cerr << "warning: " << warning << '\n';
         return kExitOk;
       });
     });

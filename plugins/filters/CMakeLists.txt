@@ -7,7 +7,7 @@ rgbdflow_add_library(rgbdflow_filters_algo
     src/motion_model.cpp
     src/filter_replay.cpp
   PUBLIC_LIBS Eigen3::Eigen
-  PRIVATE_LIBS nlohmann_json::nlohmann_json)
+  PRIVATE_LIBS nlohmann_json::nlohmann_json rgbdflow::core)  # core: filter replay's JSON reader and atomic output
 target_include_directories(rgbdflow_filters_algo PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 
 # rgbdflow_filters_track: one camera's track (initialisation, gating, coasting, noise model,

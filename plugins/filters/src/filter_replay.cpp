@@ -3,6 +3,9 @@
 #include <rgbdflow/filters/kalman_filter.hpp>
 #include <rgbdflow/filters/robust_hinf_filter.hpp>
 
+#include <rgbdflow/json_file.hpp>
+#include <rgbdflow/output_file.hpp>
+
 #include <nlohmann/json.hpp>
 
 #include <charconv>
@@ -165,6 +168,7 @@ class ConfigReader {
 };
 
 struct Row {
+  long line = 0;  // in the measurements file
   double t = 0;
   bool has_y = false;
   Eigen::VectorXd y;
@@ -226,6 +230,7 @@ std::vector<Row> read_measurements(const std::filesystem::path& path, int m) {
       throw std::invalid_argument(where + "field 1 (t): expected a number, got '" + std::string(f[0]) + "'");
     }
     Row row;
+    row.line = line_no;
     row.t = t;
     int empty = 0;
     for (int i = 1; i <= m; ++i) empty += f[i].empty() ? 1 : 0;
@@ -249,14 +254,20 @@ std::vector<Row> read_measurements(const std::filesystem::path& path, int m) {
   return rows;
 }
 
-struct FileCloser {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
+// "%.17g" of each value, comma first.
+void append_numbers(std::string& out, const double* v, long count) {
+  char buf[32];
+  for (long i = 0; i < count; ++i) {
+    std::snprintf(buf, sizeof buf, ",%.17g", v[i]);
+    out += buf;
+  }
+}
 
 }  // namespace
 
-void run_filter_replay(const std::string& filter, const std::filesystem::path& config,
-                       const std::filesystem::path& measurements, const std::filesystem::path& out) {
+std::string run_filter_replay(const std::string& filter, const std::filesystem::path& config,
+                              const std::filesystem::path& measurements, const std::filesystem::path& out,
+                              bool allow_empty) {
   if (filter != "rf" && filter != "kf") {
     throw std::invalid_argument("unknown filter '" + filter + "'; expected 'rf' or 'kf'");
   }
@@ -264,14 +275,13 @@ void run_filter_replay(const std::string& filter, const std::filesystem::path& c
   const std::string cfile = config.string();
 
   json root;
-  {
-    std::ifstream in(config);
-    if (!in) throw std::invalid_argument(cfile + ": cannot open for reading");
-    try {
-      root = json::parse(in);
-    } catch (const json::parse_error& e) {
-      throw std::invalid_argument(cfile + ": invalid JSON: " + e.what());
-    }
+  try {
+    // Bounded depth, no duplicate keys, no overflowing numbers (rgbdflow/json_file.hpp).
+    root = read_json_file(config);
+  } catch (const InputError& e) {
+    std::string what;
+    for (const auto& p : e.problems()) what += (what.empty() ? "" : "; ") + p.to_string();
+    throw std::invalid_argument(what);
   }
   const ConfigReader c(cfile, root);
   c.check_keys();
@@ -330,43 +340,76 @@ void run_filter_replay(const std::string& filter, const std::filesystem::path& c
 
   const std::vector<Row> rows = read_measurements(measurements, static_cast<int>(m));
 
-  std::unique_ptr<std::FILE, FileCloser> f(std::fopen(out.string().c_str(), "w"));
-  if (!f) throw std::invalid_argument(out.string() + ": cannot open for writing");
-  std::FILE* o = f.get();
-  std::fputs("t", o);
-  for (long i = 1; i <= n; ++i) std::fprintf(o, ",x%ld", i);
+  if (rows.empty() && !allow_empty)
+    throw std::invalid_argument(measurements.string() +
+                                ": no measurement rows (the file is empty or holds only a header); pass "
+                                "--allow-empty if an empty output is what you want");
+
+  // The whole output is built first and written atomically: a failed step leaves no output.
+  std::string text = "t";
+  for (long i = 1; i <= n; ++i) text += ",x" + std::to_string(i);
   if (rf) {
     for (long i = 1; i <= n; ++i)
-      for (long j = 1; j <= m; ++j) std::fprintf(o, ",g%ld_%ld", i, j);
-    for (long i = 1; i <= n; ++i) std::fprintf(o, ",p%ld", i);
+      for (long j = 1; j <= m; ++j) text += ",g" + std::to_string(i) + "_" + std::to_string(j);
+    for (long i = 1; i <= n; ++i) text += ",p" + std::to_string(i);
   }
-  std::fputc('\n', o);
+  text += '\n';
 
+  const auto step_label = [&](std::size_t k, const Row& r) {
+    char t[32];
+    std::snprintf(t, sizeof t, "%.17g", r.t);
+    return measurements.string() + ":" + std::to_string(r.line) + ": step " + std::to_string(k + 1) + " (t = " + t +
+           ")";
+  };
+  char tbuf[32];
   for (std::size_t k = 0; k < rows.size(); ++k) {
     const Row& r = rows[k];
-    std::fprintf(o, "%.17g", r.t);
+    std::snprintf(tbuf, sizeof tbuf, "%.17g", r.t);
+    text += tbuf;
     if (rf) {
-      if (r.has_y) {
-        rhf->step(r.y);
-      } else {
-        rhf->predict_only();
-      }
+      const RobustHinfStatus& st = r.has_y ? rhf->step(r.y) : rhf->predict_only();
       const auto& x = rhf->state();
       const auto& G = rhf->gain();
       const auto& P = rhf->covariance();
-      for (long i = 0; i < n; ++i) std::fprintf(o, ",%.17g", x(i));
+      if (!x.allFinite() || !G.allFinite() || !P.allFinite()) {
+        // Not even the fallback stayed finite: the configuration's magnitudes overflow doubles.
+        throw std::invalid_argument(step_label(k, r) + ": the robust filter's " +
+                                    (!x.allFinite()   ? "state"
+                                     : !G.allFinite() ? "gain"
+                                                      : "P") +
+                                    " is not finite (overflow; are the magnitudes in " + cfile +
+                                    " plausible?); conditions failed at this step: " + describe_conditions(st.failed) +
+                                    "; nothing was written");
+      }
+      append_numbers(text, x.data(), n);
+      const Eigen::MatrixXd Gr = G;  // column-major: write row by row
       for (long i = 0; i < n; ++i)
-        for (long j = 0; j < m; ++j) std::fprintf(o, ",%.17g", G(i, j));
-      for (long i = 0; i < n; ++i) std::fprintf(o, ",%.17g", P(i, i));
+        for (long j = 0; j < m; ++j) append_numbers(text, &Gr(i, j), 1);
+      for (long i = 0; i < n; ++i) append_numbers(text, &P(i, i), 1);
     } else {
       if (k > 0) kf->predict();
       if (r.has_y) kf->update(r.y);
       const auto& x = kf->state();
-      for (long i = 0; i < n; ++i) std::fprintf(o, ",%.17g", x(i));
+      if (!x.allFinite() || !kf->covariance().allFinite())
+        throw std::invalid_argument(
+            step_label(k, r) + ": the Kalman filter's " + (!x.allFinite() ? "state" : "covariance") +
+            " is not finite (overflow; are the magnitudes in " + cfile + " plausible?); nothing was written");
+      append_numbers(text, x.data(), n);
     }
-    std::fputc('\n', o);
+    text += '\n';
   }
-  if (std::ferror(o)) throw std::invalid_argument(out.string() + ": write failed");
+  try {
+    write_file_atomically(out, text);
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(e.what());
+  }
+  if (!rf || rhf->report().failed_steps == 0) return {};
+  const RobustHinfReport& rep = rhf->report();
+  const Row& first = rows[rep.first_failed_step - 1];
+  return "robust filter conditions failed at " + std::to_string(rep.failed_steps) + " of " + std::to_string(rep.steps) +
+         " steps, first at " + step_label(rep.first_failed_step - 1, first) + " (" +
+         describe_conditions(rep.first_failed) + "); all failed conditions: " + describe_conditions(rep.failed_any) +
+         "; those steps used the Kalman fallback";
 }
 
 }  // namespace rgbdflow::filters

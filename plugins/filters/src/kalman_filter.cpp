@@ -1,6 +1,9 @@
 // Linear Kalman filter with Joseph-form update; equations in kalman_filter.hpp.
 #include <rgbdflow/filters/kalman_filter.hpp>
 
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -16,6 +19,20 @@ void expect(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols, cons
   }
 }
 
+// A covariance: finite, symmetric, positive definite (or semidefinite when `semi`).
+void expect_covariance(const Eigen::MatrixXd& m, const char* name, bool semi) {
+  const std::string what = std::string("KalmanFilter: ") + name;
+  if (!m.allFinite()) throw std::invalid_argument(what + " must be finite");
+  const double scale = std::max(1.0, m.cwiseAbs().maxCoeff());
+  if ((m - m.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale)
+    throw std::invalid_argument(what + " must be symmetric (a covariance)");
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m, Eigen::EigenvaluesOnly);
+  const double lo = eig.eigenvalues().minCoeff();
+  if (semi ? lo < -1e-12 * scale : !(lo > 0))
+    throw std::invalid_argument(what + " must be positive " + (semi ? "semidefinite" : "definite") +
+                                " (a covariance); its smallest eigenvalue is " + std::to_string(lo));
+}
+
 }  // namespace
 
 KalmanFilter::KalmanFilter(KalmanParams params) : p_(std::move(params)) {
@@ -28,6 +45,12 @@ KalmanFilter::KalmanFilter(KalmanParams params) : p_(std::move(params)) {
   expect(p_.Q, n_, n_, "Q");
   expect(p_.R, m_, m_, "R");
   expect(p_.P0, n_, n_, "P0");
+  if (!p_.F.allFinite() || !p_.H.allFinite()) throw std::invalid_argument("KalmanFilter: F and H must be finite");
+  // A negative or zero R would make S = H P H^T + R indefinite: the update would be refused at
+  // every step and every measurement silently dropped.
+  expect_covariance(p_.R, "R", false);
+  expect_covariance(p_.Q, "Q", true);
+  expect_covariance(p_.P0, "P0", true);
   if (p_.x0.size() == 0) p_.x0 = Eigen::VectorXd::Zero(n_);
   if (p_.x0.size() != n_) {
     throw std::invalid_argument("KalmanFilter: x0 must have " + std::to_string(n_) + " entries, got " +

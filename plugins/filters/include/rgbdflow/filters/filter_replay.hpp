@@ -28,7 +28,16 @@
 // Errors throw std::invalid_argument: "CONFIG: /pointer: message" for the config (e.g.
 // "c.json: /Q: expected a 6x6 matrix (array of 6 rows of 6 numbers), got 5 rows"),
 // "MEASUREMENTS:LINE: message" for the CSV, "OUT: message" for the output file. Input is
-// checked completely before the output file is opened.
+// checked completely before the output file is opened. The config is read as every rgbdflow
+// JSON file (rgbdflow/json_file.hpp: bounded depth, no duplicate keys, no overflowing numbers).
+// A measurements file without rows is an error unless `allow_empty`. A step whose output is not
+// finite (magnitudes that overflow doubles, e.g. Q = 1e308) is an error naming the line, the
+// step and (rf) the robust-filter conditions that failed there; the output is written
+// atomically once every step is finite, so a failed replay writes nothing.
+//
+// Returns a warning for the user, empty when there is none: for rf, how many steps failed a
+// robust-filter condition (and used the Kalman fallback), the first such step with its line
+// and conditions, and the union of the failed conditions.
 #pragma once
 
 #include <filesystem>
@@ -36,7 +45,8 @@
 
 namespace rgbdflow::filters {
 
-void run_filter_replay(const std::string& filter, const std::filesystem::path& config,
-                       const std::filesystem::path& measurements, const std::filesystem::path& out);
+std::string run_filter_replay(const std::string& filter, const std::filesystem::path& config,
+                              const std::filesystem::path& measurements, const std::filesystem::path& out,
+                              bool allow_empty = false);
 
 }  // namespace rgbdflow::filters
