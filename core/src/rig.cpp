@@ -118,12 +118,21 @@ RigidTransform read_transform(JsonFields f) {
 CameraSpec read_camera(JsonFields f) {
   CameraSpec c;
   c.id = f.string("id");
+  if (f.has("id") && f.ok()) {
+    // The id becomes part of node ids (rf_${camera}), edges (sim.frames[k0]) and file names.
+    if (c.id.empty())
+      f.problem("/id", "= \"\". Expected a non-empty camera id such as \"k0\"");
+    else if (c.id.find_first_of(".[]/\\ \t\n\r${}") != std::string::npos)
+      f.problem("/id", fmt::format("= \"{}\". Expected a camera id without '.', '[', ']', '/', '\\', '$', braces or "
+                                   "spaces (it becomes part of node ids, edges and file names)",
+                                   c.id));
+  }
   c.ir = read_intrinsics(f.object("ir"));
   c.rgb = f.has("rgb") ? read_intrinsics(f.object("rgb")) : c.ir;
   if (f.has("ir_to_rgb")) c.ir_to_rgb = read_transform(f.object("ir_to_rgb"));
   c.camera_to_world = read_transform(f.object("camera_to_world"));
   c.depth_registered = f.boolean("depth_registered", false);
-  c.depth_scale = f.number("depth_scale", 0.0);
+  c.depth_scale = f.non_negative("depth_scale", 0.0);  // 0: raw disparity; > 0: units per metre
   if (f.has("disparity")) {
     auto d = f.object("disparity");
     c.disparity.baseline = d.positive("baseline", 0.075);
