@@ -3,6 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <thread>
+
 namespace rgbdflow {
 
 using nlohmann::json;
@@ -125,6 +128,17 @@ json StageInfo::to_json() const {
 
 // ---------------------------------------------------------------------------------------------
 // StageContext
+
+bool StageContext::sleep_until(std::chrono::steady_clock::time_point due) const {
+  using Clock = std::chrono::steady_clock;
+  constexpr auto kSlice = std::chrono::milliseconds(20);
+  for (;;) {
+    if (stop_requested()) return false;
+    const auto now = Clock::now();
+    if (now >= due) return true;
+    std::this_thread::sleep_until(std::min(due, now + kSlice));
+  }
+}
 
 const CameraSpec& StageContext::camera_spec() const {
   if (camera < 0 || !rig || static_cast<std::size_t>(camera) >= rig->cameras.size())

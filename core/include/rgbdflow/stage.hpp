@@ -45,6 +45,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -172,6 +174,15 @@ struct RGBDFLOW_API StageContext {
   std::filesystem::path output_dir;  // --out folder (created before configure)
   std::uint64_t max_ticks = 0;       // ticks requested for the run (0 = until the sources end)
   bool realtime = false;             // sources pace themselves to their frame rate
+  // Set when the run is asked to stop (Ctrl-C, SIGTERM, SIGHUP); null outside a run. Appended
+  // last, so the layout of the fields above is unchanged.
+  const std::atomic<bool>* stop = nullptr;
+
+  bool stop_requested() const { return stop != nullptr && stop->load(); }
+  // Sleeps until `due` or until a stop is requested, whichever comes first (a stop is seen within
+  // about 20 ms); false when it returned because of a stop. Every wait of a stage (pacing, a
+  // capture device's frame) goes through this or polls stop_requested().
+  bool sleep_until(std::chrono::steady_clock::time_point due) const;
 
   const CameraSpec& camera_spec() const;  // throws when camera < 0
   // An absolute path for a parameter value: relative values resolve against graph_dir.

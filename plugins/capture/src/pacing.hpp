@@ -1,16 +1,20 @@
 // Frame-rate pacing of sources in realtime mode: tick t is released no earlier than start + t / fps.
 #pragma once
 
+#include <rgbdflow/stage.hpp>
+
 #include <chrono>
 #include <cstdint>
-#include <thread>
 
 namespace rgbdflow::capture {
 
 class Pacer {
  public:
-  // Waits until the tick's due time (measured from the first call); at most one frame period
-  // per call, so a stop request is seen within a frame.
+  // The run whose stop requests end a wait (configure()'s context).
+  void bind(const StageContext& ctx) { ctx_.stop = ctx.stop; }
+
+  // Waits until the tick's due time (measured from the first call), or until the run is asked to
+  // stop (ctx.stop): a gap in a recording's stamps does not hold a Ctrl-C back.
   void wait(double seconds_from_start) {
     const auto now = std::chrono::steady_clock::now();
     if (!started_) {
@@ -21,10 +25,17 @@ class Pacer {
     }
     const auto due = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                   std::chrono::duration<double>(seconds_from_start));
-    if (due > now) std::this_thread::sleep_until(due);
+    if (due > now) ctx_.sleep_until(due);
+  }
+
+  // Sleeps `seconds`, or until a stop request.
+  void sleep_for(double seconds) {
+    ctx_.sleep_until(std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                            std::chrono::duration<double>(seconds)));
   }
 
  private:
+  StageContext ctx_;
   bool started_ = false;
   std::chrono::steady_clock::time_point start_;
 };

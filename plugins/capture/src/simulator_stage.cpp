@@ -1,5 +1,7 @@
 #include "simulator_stage.hpp"
 
+#include <rgbdflow/output_file.hpp>
+
 #include <rgbdflow/capture/sim/calibration.hpp>
 #include <rgbdflow/plugin.hpp>
 
@@ -9,6 +11,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <sstream>
 #include <thread>
 
 namespace rgbdflow::capture {
@@ -96,6 +99,7 @@ void SimulatorStage::configure(const SimulatorOptions& options, const StageConte
   cfg.emit_depth_m = false;  // downstream stages convert raw levels themselves
   copy_frames_ = options.copy_frames;
   realtime_ = ctx.realtime;
+  pacer_.bind(ctx);
   epoch_s_ = options.epoch_s;
   fps_ = options.fps;
   first_tick_.reset();
@@ -104,12 +108,12 @@ void SimulatorStage::configure(const SimulatorOptions& options, const StageConte
   if (!options.calibration_csv.empty()) {
     const auto file = ctx.output_path(options.calibration_csv);
     std::filesystem::create_directories(file.parent_path());
-    std::ofstream out(file);
-    if (!out) throw std::runtime_error("cannot write " + file.string());
+    std::ostringstream out;
     sim::CalibrationOptions opt;
     opt.seed = cfg.seed;
     for (std::size_t c = 0; c < rig.cameras.size(); ++c)
       sim::write_calibration_csv(out, rig.cameras[c].id, sim::calibration_samples(rig.cameras[c], opt), c == 0);
+    write_file_atomically(file, out.str());  // complete or absent; a full disk names the file
   }
 }
 
@@ -132,7 +136,8 @@ void SimulatorStage::process(StageIO& io) {
     tick += *first_tick_;
     if (realtime_) {
       const double due = epoch_s_ + sim_->stamp(tick);
-      if (due > now) std::this_thread::sleep_for(std::chrono::duration<double>(due - now));
+      if (due > now)  // wakes on a stop request
+        pacer_.sleep_for(due - now);
     }
   } else if (realtime_) {
     pacer_.wait(sim_->stamp(tick));
