@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -31,6 +32,8 @@ std::vector<std::string> split_csv(const std::string& line) {
 [[noreturn]] void fail(const std::string& name, std::size_t line, const std::string& msg) {
   throw std::invalid_argument(name + ":" + std::to_string(line) + ": " + msg);
 }
+
+constexpr double kMaxDepthM = 1000.0;
 
 double parse_number(const std::string& cell, const std::string& column, const std::string& name, std::size_t line) {
   std::size_t used = 0;
@@ -108,8 +111,22 @@ std::vector<DepthPair> read_depth_pairs(std::istream& in, const std::string& nam
     DepthPair p;
     p.z_measured = parse_number(cells[c_meas], "z_measured", name, line_no);
     p.z_true = parse_number(cells[c_true], "z_true", name, line_no);
+    // Depths in metres: a value outside [0, 1000] is a unit or file error, and squares of values
+    // like 1e308 would overflow the fit.
+    const auto check_depth = [&](double value, const char* column, const std::string& cell) {
+      if (!(value >= 0.0 && value <= kMaxDepthM))
+        fail(name, line_no,
+             std::string("column ") + column + " = " + cell + " is not a depth in metres (expected 0 to 1000)");
+    };
+    check_depth(p.z_measured, "z_measured", cells[c_meas]);
+    check_depth(p.z_true, "z_true", cells[c_true]);
     if (c_cam >= 0) p.camera = cells[c_cam];
-    if (c_raw >= 0) p.raw = static_cast<int>(parse_number(cells[c_raw], "raw", name, line_no));
+    if (c_raw >= 0) {
+      const double raw = parse_number(cells[c_raw], "raw", name, line_no);
+      if (!(raw >= -1.0 && raw <= 65535.0 && raw == std::floor(raw)))
+        fail(name, line_no, "column raw = " + cells[c_raw] + " is not a raw level (an integer 0 to 65535, -1: none)");
+      p.raw = static_cast<int>(raw);
+    }
     pairs.push_back(std::move(p));
   }
   if (pairs.empty()) fail(name, line_no, "no data rows after the header");
@@ -145,6 +162,19 @@ DepthFitResult fit_depth_correction(std::span<const DepthPair> pairs, const Dept
     throw std::invalid_argument("depth fit: " + std::to_string(n) + " pairs in the domain [" +
                                 std::to_string(o.domain_lo) + ", " + std::to_string(o.domain_hi) + "]; a degree-" +
                                 std::to_string(o.degree) + " fit needs at least " + std::to_string(ncoef + 1));
+  // Each coefficient needs its own depth: with fewer distinct measured depths than ncoef + 1 the
+  // system is rank deficient (fifty pairs at one depth fit any polynomial through that point)
+  // and the residual variance has no degree of freedom left.
+  std::vector<double> depths;
+  for (const auto* p : used) depths.push_back(p->z_measured);
+  std::sort(depths.begin(), depths.end());
+  const auto distinct = static_cast<int>(std::unique(depths.begin(), depths.end()) - depths.begin());
+  if (distinct < ncoef + 1)
+    throw std::invalid_argument("depth fit: degenerate data: the " + std::to_string(n) +
+                                " pairs in the domain have only " + std::to_string(distinct) +
+                                " distinct measured depths; a degree-" + std::to_string(o.degree) +
+                                " fit needs at least " + std::to_string(ncoef + 1) +
+                                " (spread the pairs over the depth range or lower --degree)");
   Eigen::MatrixXd A(n, ncoef);
   Eigen::VectorXd e(n);
   std::vector<double> row(ncoef);
@@ -157,7 +187,13 @@ DepthFitResult fit_depth_correction(std::span<const DepthPair> pairs, const Dept
     e(k) = z - used[k]->z_true;  // f(z) = z_measured - z_true
     before += e(k) * e(k);
   }
-  const Eigen::VectorXd c = A.colPivHouseholderQr().solve(e);
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  if (qr.rank() < ncoef)
+    throw std::invalid_argument("depth fit: degenerate data: the least-squares system has rank " +
+                                std::to_string(qr.rank()) + " < " + std::to_string(ncoef) +
+                                " coefficients (depths too close together for a degree-" + std::to_string(o.degree) +
+                                " fit; lower --degree or add pairs across the domain)");
+  const Eigen::VectorXd c = qr.solve(e);
   res.correction.coefficients.assign(c.data(), c.data() + c.size());
   double after = 0.0;
   for (Eigen::Index k = 0; k < n; ++k) {
@@ -169,6 +205,9 @@ DepthFitResult fit_depth_correction(std::span<const DepthPair> pairs, const Dept
   res.rms_after = std::sqrt(after / static_cast<double>(n));
   const double s2 = after / static_cast<double>(n - ncoef);
   res.correction.residual_covariance = s2 * ray_second_moment(o.ir);
+  if (!c.allFinite() || !std::isfinite(res.rms_before) || !std::isfinite(s2) ||
+      !res.correction.residual_covariance.allFinite())
+    throw std::invalid_argument("depth fit: the fit is not finite (overflow); nothing is written");
   return res;
 }
 
