@@ -31,6 +31,8 @@ void PlaybackStage::declare(StageSpec<PlaybackOptions>& s) {
       .describe("deliver corrupt frames as delivered=false and count them instead of failing");
   s.param("preload", &O::preload)
       .describe("decode the whole recording into memory at configure (benchmarks: no disk or PNG decoding per tick)");
+  s.param("allow_empty", &O::allow_empty)
+      .describe("a recording or TUM sequence without frames plays nothing (otherwise it is an error)");
 }
 
 void PlaybackStage::configure(const PlaybackOptions& options, const StageContext& ctx) {
@@ -48,6 +50,7 @@ void PlaybackStage::configure(const PlaybackOptions& options, const StageContext
   }
   skip_corrupt_ = options.skip_corrupt;
   realtime_ = options.realtime || ctx.realtime;
+  pacer_.bind(ctx);
   const Rig& rig = *ctx.rig;
   if (rig.cameras.empty())
     throw std::invalid_argument("capture.playback needs a rig with cameras (set the graph's \"rig\")");
@@ -73,6 +76,12 @@ void PlaybackStage::configure(const PlaybackOptions& options, const StageContext
     count_ = tum_->frames().size();
     if (count_) first_stamp_ = tum_->frames()[0].stamp;
   }
+  if (count_ == 0 && !options.allow_empty)
+    throw InputError((format == PlaybackFormat::kRgbdflow     ? path / "frames.csv"
+                      : fs::exists(path / "associations.txt") ? path / "associations.txt"
+                                                              : path / "depth.txt")
+                         .string(),
+                     "", "no frames to play (the file has no frame rows); set allow_empty if an empty run is intended");
   preload_ = options.preload;
   cameras_ = rig.cameras.size();
   if (preload_) {

@@ -15,6 +15,8 @@
 //                                               (benchmarks); each tick's messages then share the
 //                                               decoded pixels (no copy). Memory: about 1.5 MB
 //                                               per camera-frame at 640 x 480.
+//          allow_empty  boolean, default false  a recording or sequence without frames plays
+//                                               nothing; without it, such a path is an error
 // Cameras of the graph's rig are matched to recorded cameras by id (TUM: the rig's only camera).
 // Playback tick i is the i-th recorded tick; frames_available() is the number of recorded ticks.
 // Example: {"id": "play", "stage": "capture.playback", "params": {"path": "../out/sim_record/recording"}}
@@ -43,6 +45,7 @@ struct PlaybackOptions {
   bool realtime = false;
   bool skip_corrupt = false;
   bool preload = false;
+  bool allow_empty = false;
 };
 
 class PlaybackStage final : public StageOf<PlaybackOptions> {
