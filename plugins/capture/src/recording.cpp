@@ -97,20 +97,19 @@ RecordingWriter::RecordingWriter(fs::path folder, const Rig& rig, int png_compre
   nlohmann::json rig_doc = rig.raw;
   if (!rig_doc.is_object() || !rig_doc.contains("cameras"))
     throw std::invalid_argument("the rig has no JSON document to copy into rig.json (load it from a file)");
-  std::ofstream(folder_ / "rig.json") << rig_doc.dump(2) << '\n';
+  write_file_atomically(folder_ / "rig.json", rig_doc.dump(2) + '\n');
   for (const auto& c : rig.cameras) {
     camera_ids_.push_back(c.id);
     fs::create_directories(folder_ / c.id / "depth");
     fs::create_directories(folder_ / c.id / "rgb");
   }
   png_params_ = {cv::IMWRITE_PNG_COMPRESSION, png_compression};
-  frames_.open(folder_ / "frames.csv");
-  truth_.open(folder_ / "ground_truth.csv");
-  if (!frames_ || !truth_) throw std::runtime_error("cannot write into " + folder_.string());
-  frames_ << "tick,stamp,camera,delivered,depth_file,rgb_file\n";
-  truth_ << "tick,stamp";
-  for (const auto& c : truth_columns()) truth_ << ',' << c;
-  truth_ << '\n';
+  frames_.emplace(folder_ / "frames.csv", /*partial=*/true);
+  truth_.emplace(folder_ / "ground_truth.csv", /*partial=*/true);
+  frames_->write("tick,stamp,camera,delivered,depth_file,rgb_file\n");
+  std::string header = "tick,stamp";
+  for (const auto& c : truth_columns()) header += ',' + c;
+  truth_->write(header + '\n');
 }
 
 void RecordingWriter::write_frame(std::uint64_t tick, double stamp, int camera, const RgbdFrame& frame) {
@@ -129,18 +128,26 @@ void RecordingWriter::write_frame(std::uint64_t tick, double stamp, int camera, 
     }
   }
   std::lock_guard lock(mutex_);
-  frames_ << fmt::format("{},{},{},{},{},{}\n", tick, g17(stamp), id, frame.delivered ? 1 : 0, depth_rel, rgb_rel);
+  frames_->write(fmt::format("{},{},{},{},{},{}\n", tick, g17(stamp), id, frame.delivered ? 1 : 0, depth_rel, rgb_rel));
 }
 
 void RecordingWriter::write_truth(std::uint64_t tick, double stamp, const GroundTruth& gt) {
   std::lock_guard lock(mutex_);
-  truth_ << truth_row(tick, stamp, gt) << '\n';
+  truth_->write(truth_row(tick, stamp, gt) + '\n');
 }
 
 void RecordingWriter::flush() {
   std::lock_guard lock(mutex_);
-  frames_.flush();
-  truth_.flush();
+  // Both are closed (renamed) even when one fails.
+  std::string errors;
+  for (auto* f : {&frames_, &truth_}) {
+    try {
+      (*f)->close();
+    } catch (const std::exception& e) {
+      errors += (errors.empty() ? "" : "; ") + std::string(e.what());
+    }
+  }
+  if (!errors.empty()) throw std::runtime_error(errors);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,13 +1,12 @@
 // dds.subscribe_estimates; contract in subscribe_estimates_stage.hpp.
 #include "subscribe_estimates_stage.hpp"
 
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
-
-#include <fstream>
 
 namespace rgbdflow::dds {
 
@@ -139,12 +138,8 @@ void SubscribeEstimatesStage::finish() {
                                                 {"writers_gone", tc.writers_gone}};
   }
   if (stats_file_.has_parent_path()) std::filesystem::create_directories(stats_file_.parent_path());
-  std::ofstream out(stats_file_);
-  if (!out) {
-    spdlog::warn("{}: cannot write {}", node_, stats_file_.string());
-    return;
-  }
-  out << j.dump(2) << '\n';
+  // Complete or absent, never torn; a failure (full disk) fails the run naming the file.
+  write_file_atomically(stats_file_, j.dump(2) + '\n');
 }
 
 RGBDFLOW_REGISTER_STAGE(SubscribeEstimatesStage);

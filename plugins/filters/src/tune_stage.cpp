@@ -19,6 +19,7 @@
 #include "tuning.hpp"
 
 #include <rgbdflow/messages.hpp>
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
 
 #include <fmt/format.h>
@@ -125,8 +126,8 @@ class TuneStage final : public StageOf<TuningGrid> {
             b.ticks_estimated, r.points.size());
       }
     }
-    std::ofstream(out_ / "tuning.json") << j.dump(2) << '\n';
-    std::ofstream(out_ / "tuning.md") << md;
+    write_file_atomically(out_ / "tuning.json", j.dump(2) + '\n');  // complete or absent; failures fail the run
+    write_file_atomically(out_ / "tuning.md", md);
   }
 
  private:

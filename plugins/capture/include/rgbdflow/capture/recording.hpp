@@ -15,6 +15,7 @@
 #pragma once
 
 #include <rgbdflow/messages.hpp>
+#include <rgbdflow/output_file.hpp>
 #include <rgbdflow/rig.hpp>
 
 #include <cstdint>
@@ -23,6 +24,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -54,6 +56,9 @@ class RecordingWriter {
   // Thread-safe for different cameras of one tick (PNG encoding runs outside the lock).
   void write_frame(std::uint64_t tick, double stamp, int camera, const RgbdFrame& frame);
   void write_truth(std::uint64_t tick, double stamp, const GroundTruth& gt);
+  // Closes frames.csv and ground_truth.csv: until then they are written as NAME.partial (every
+  // write checked; a full disk throws naming the file), so a recording cut by SIGKILL or a crash
+  // is recognisably incomplete. Call once, at the end of the recording.
   void flush();
   const std::filesystem::path& folder() const { return folder_; }
 
@@ -62,7 +67,7 @@ class RecordingWriter {
   std::vector<std::string> camera_ids_;
   std::vector<int> png_params_;
   std::mutex mutex_;
-  std::ofstream frames_, truth_;
+  std::optional<OutputFile> frames_, truth_;
 };
 
 struct FrameEntry {
