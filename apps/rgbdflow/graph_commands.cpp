@@ -35,6 +35,31 @@ extern "C" void on_stop_signal(int sig) {
   g_stop.store(true);
 }
 
+// Installs on_stop_signal for SIGINT, SIGTERM and SIGHUP for its lifetime (the outermost scope
+// installs and restores; nested ones change nothing). A signal that arrives before the run starts
+// (while plugins load or stages open their files) is kept: the run then stops at once, with its
+// files complete, instead of the process dying and leaving them as .partial.
+class StopSignalScope {
+ public:
+  StopSignalScope() {
+    if (depth_++ > 0) return;
+    g_stop = false;
+    g_signal = 0;
+    for (int i = 0; i < 3; ++i) previous_[i] = std::signal(kSignals[i], on_stop_signal);
+  }
+  ~StopSignalScope() {
+    if (--depth_ > 0) return;
+    for (int i = 0; i < 3; ++i) std::signal(kSignals[i], previous_[i]);
+  }
+  StopSignalScope(const StopSignalScope&) = delete;
+  StopSignalScope& operator=(const StopSignalScope&) = delete;
+
+ private:
+  static constexpr int kSignals[3] = {SIGINT, SIGTERM, SIGHUP};
+  static inline int depth_ = 0;
+  static inline void (*previous_[3])(int) = {};
+};
+
 std::string human_duration(double s) {
   const auto t = static_cast<long>(s + 0.5);
   return t >= 3600 ? fmt::format("{}:{:02}:{:02}", t / 3600, t / 60 % 60, t % 60)
@@ -118,6 +143,7 @@ void check_output_paths(const RunArgs& a) {
 }
 
 int run_command(const GlobalOptions& g, const RunArgs& a) {
+  const StopSignalScope signals;  // from the start: a stop while loading still ends cleanly
   check_output_paths(a);
   auto registry = make_registry(g);
   Graph graph = load_graph(a.graph, a.sets, *registry);
@@ -171,14 +197,9 @@ RunResult run_graph(const Graph& graph, const Registry& registry, RunOptions opt
       std::fflush(stderr);
     };
   }
+  const StopSignalScope signals;  // before the stages open their files (in configure)
   Executor exec(graph, registry, opt);
-  g_stop = false;
-  g_signal = 0;
-  const int signals[] = {SIGINT, SIGTERM, SIGHUP};
-  void (*previous[3])(int);
-  for (int i = 0; i < 3; ++i) previous[i] = std::signal(signals[i], on_stop_signal);
   RunResult r = exec.run();
-  for (int i = 0; i < 3; ++i) std::signal(signals[i], previous[i]);
   if (tty) std::fprintf(stderr, "\r\033[K");
   stop_signal = g_signal.load();
   return r;
