@@ -456,10 +456,11 @@ namespace {
 // The value of "--set key=TEXT": JSON when TEXT is JSON, else the text itself (a string). JSON
 // that a document must not hold (too deep, duplicate keys, 1e400) is a problem, as in a file.
 json override_value(const std::string& text, const std::string& where, std::vector<Problem>& problems) {
-  if (!json::accept(text)) return text;
   try {
     return parse_json(text, "command line");
   } catch (const InputError& e) {
+    // A syntax error ("command line:1:3") means the value is text, such as sim.mode=fast.
+    if (e.problems().size() == 1 && e.problems()[0].file != "command line") return text;
     for (const auto& p : e.problems())
       problems.push_back({"command line", where, (p.pointer.empty() ? "" : "value" + p.pointer + ": ") + p.message});
     return nullptr;
