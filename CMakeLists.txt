@@ -26,6 +26,7 @@ option(RGBDFLOW_WITH_FREENECT "Build capture.freenect when libfreenect is found"
 option(RGBDFLOW_WITH_DDS "Build the dds transport stages when Cyclone DDS and idlc are found" ON)
 option(RGBDFLOW_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RGBDFLOW_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(RGBDFLOW_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (clang; see scripts/fuzz.sh)" OFF)
 # Developers may build a subset while other parts are in progress, e.g. "plugins/filters".
 set(RGBDFLOW_COMPONENTS "all" CACHE STRING "Subset of components to build ('all' or a ;-list of folders)")
 

@@ -17,6 +17,7 @@ target_link_libraries(rgbdflow_test_stages PUBLIC rgbdflow_core GTest::gtest)
 
 rgbdflow_add_test(rgbdflow_core_tests
   SOURCES graph_test.cpp graph_phases_test.cpp executor_test.cpp registry_test.cpp message_test.cpp rig_test.cpp output_file_test.cpp
+          hardening_test.cpp
   LIBS rgbdflow_test_stages rgbdflow_core GTest::gmock)
 # graph_phases_test.cpp tests the phases of build_graph one by one (core/src/graph_phases.hpp).
 target_include_directories(rgbdflow_core_tests PRIVATE "${PROJECT_SOURCE_DIR}/core/src")

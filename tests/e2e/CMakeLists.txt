@@ -50,3 +50,9 @@ if(TARGET rgbdflow-dds)
             "$<TARGET_FILE:rgbdflow>" 93 "${CMAKE_CURRENT_BINARY_DIR}/distributed_kill")
   set_tests_properties(e2e.distributed_kill_edge PROPERTIES TIMEOUT 180)
 endif()
+
+# Issue 15's hostile inputs and random signals, replayed with the CLI.
+rgbdflow_add_test(rgbdflow_e2e_hostile_tests SOURCES hostile_input_test.cpp LIBS nlohmann_json::nlohmann_json)
+target_compile_definitions(rgbdflow_e2e_hostile_tests PRIVATE RGBDFLOW_CLI="$<TARGET_FILE:rgbdflow>"
+  RGBDFLOW_PLUGIN_DIR="${RGBDFLOW_PLUGIN_BUILD_DIR}")
+add_dependencies(rgbdflow_e2e_hostile_tests rgbdflow)

@@ -212,8 +212,11 @@ TEST_F(E2E, StatsThatCannotBeWrittenFailTheRunAndNameTheFile) {
   EXPECT_NE(r.output.find("cannot write /dev/full: it is not a regular file"), std::string::npos) << r.output;
   const Result missing = rgbdflow("run graphs/five_kinect.json -q --frames 3 --out '" + out_.string() +
                                   "' --stats /nonexistent/dir/s.json");
-  EXPECT_EQ(missing.code, 3) << missing.output;
-  EXPECT_NE(missing.output.find("cannot write /nonexistent/dir/s.json"), std::string::npos) << missing.output;
+  // A folder that does not exist is bad input, found before the run (issue 15).
+  EXPECT_EQ(missing.code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("--stats /nonexistent/dir/s.json: the folder /nonexistent/dir does not exist"),
+            std::string::npos)
+      << missing.output;
 }
 
 TEST_F(E2E, NegativeOrHugeFrameCountsAreRejected) {

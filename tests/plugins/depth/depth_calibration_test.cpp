@@ -112,5 +112,47 @@ TEST(DepthCalibration, ErrorsNameTheFileLineAndColumn) {
   EXPECT_THROW(fit_depth_correction(few, {}), std::invalid_argument);
 }
 
+// Issue 15: fifty identical pairs fit any polynomial through their one point ("After 0.0000",
+// residual covariance 0); depths of 1e308 overflow the fit. Both are errors, not rigs.
+TEST(DepthCalibration, DegenerateDataIsAnErrorNotAFit) {
+  DepthFitOptions o;
+  o.degree = 8;
+  const std::vector<DepthPair> same(50, DepthPair{"", 2.0, 1.95, -1});
+  try {
+    fit_depth_correction(same, o);
+    ADD_FAILURE() << "a fit of one depth";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "depth fit: degenerate data: the 50 pairs in the domain have only 1 distinct measured depths; a "
+                 "degree-8 fit needs at least 10 (spread the pairs over the depth range or lower --degree)");
+  }
+  // Nine distinct depths are one too few for degree 8, ten are enough.
+  std::vector<DepthPair> nine, ten;
+  for (int i = 0; i < 50; ++i) nine.push_back({"", 1.0 + 0.25 * (i % 9), 1.0 + 0.25 * (i % 9) - 0.01 * (i % 2), -1});
+  for (int i = 0; i < 50; ++i) ten.push_back({"", 1.0 + 0.25 * (i % 10), 1.0 + 0.25 * (i % 10) - 0.01 * (i % 2), -1});
+  EXPECT_THROW(fit_depth_correction(nine, o), std::invalid_argument);
+  const DepthFitResult r = fit_depth_correction(ten, o);
+  EXPECT_GT(r.correction.residual_covariance(2, 2), 0.0);
+}
+
+TEST(DepthCalibration, DepthsThatAreNotMetresAreRefusedWithTheirLine) {
+  const auto error = [](const std::string& csv) {
+    std::istringstream in(csv);
+    try {
+      read_depth_pairs(in, "p.csv");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(error("z_measured,z_true\n1,1\n2,1e308\n"),
+            "p.csv:3: column z_true = 1e308 is not a depth in metres (expected 0 to 1000)");
+  EXPECT_EQ(error("z_measured,z_true\n-2,1\n"),
+            "p.csv:2: column z_measured = -2 is not a depth in metres (expected 0 to 1000)");
+  EXPECT_EQ(error("z_measured,z_true,raw\n1,1,1e12\n"),
+            "p.csv:2: column raw = 1e12 is not a raw level (an integer 0 to 65535, -1: none)");
+  EXPECT_EQ(error("z_measured,z_true,raw\n1,1,700\n"), "accepted");
+}
+
 }  // namespace
 }  // namespace rgbdflow::depth

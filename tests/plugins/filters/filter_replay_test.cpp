@@ -186,5 +186,64 @@ TEST_F(FilterReplay, CsvErrorsNameTheLine) {
   EXPECT_FALSE(fs::exists(dir_ / "out.csv"));  // input is checked before the output is opened
 }
 
+// Issue 15: magnitudes that overflow doubles (Q or S1 of 1e308) make even the fallback
+// non-finite; the replay names the line, the step and the failed conditions and writes nothing.
+TEST_F(FilterReplay, NonFiniteStepsAreAnErrorAndNothingIsWritten) {
+  const std::string model = R"("F": [[1, 0.1], [0, 1]], "H": [[1, 0]], "R": [[0.01]], "x0": [0, 0],
+    "M1": [[1, 0], [0, 1]], "N": [[0.05, 0], [0, 0.05]], "theta": 0.5, "alpha": 0.1)";
+  const auto meas = write("m.csv", "t,y1\n0,0.1\n0.1,0.2\n");
+  for (const std::string& bad : {std::string(R"("Q": 1e308, "S1": 1)"), std::string(R"("Q": 1e-4, "S1": 1e308)")}) {
+    const auto config = write("c.json", "{" + model + ", " + bad + "}");
+    const std::string e = error_of("rf", config, meas);
+    EXPECT_EQ(e.rfind(meas.string() + ":2: step 1 (t = 0): the robust filter's ", 0), 0u) << e;
+    EXPECT_NE(e.find("is not finite"), std::string::npos) << e;
+    EXPECT_NE(e.find("conditions failed at this step: "), std::string::npos) << e;
+    EXPECT_FALSE(fs::exists(dir_ / "out.csv")) << bad;
+  }
+  const auto kf = write("k.json", R"({"F": 1e200, "H": [[1]], "Q": 1, "R": 1, "P0": [[1]]})");  // F P F^T = 1e400
+  const std::string e = error_of("kf", kf, meas);
+  EXPECT_NE(e.find(":3: step 2 (t = 0.10000000000000001): the Kalman filter's"), std::string::npos) << e;
+  EXPECT_FALSE(fs::exists(dir_ / "out.csv"));
+}
+
+TEST_F(FilterReplay, FailedRobustConditionsAreReportedWithTheirFirstStep) {
+  // theta = 50 with L = I: P^-1 - theta^2 L^T L > 0 fails from the first step (P = S1 = 1).
+  const auto config = write("c.json", R"({"F": [[1, 0.1], [0, 1]], "H": [[1, 0]], "R": [[0.01]], "Q": 1e-4,
+    "M1": [[1, 0], [0, 1]], "N": [[0.05, 0], [0, 0.05]], "theta": 50, "alpha": 0.1, "S1": 1, "S2": 1})");
+  const auto meas = write("m.csv", "t,y1\n0,0.1\n0.1,0.2\n0.2,0.3\n");
+  const std::string warning = run_filter_replay("rf", config, meas, dir_ / "out.csv");
+  EXPECT_EQ(
+      warning.rfind(
+          "robust filter conditions failed at 3 of 3 steps, first at " + meas.string() + ":2: step 1 (t = 0) (", 0),
+      0u)
+      << warning;
+  EXPECT_NE(warning.find("those steps used the Kalman fallback"), std::string::npos) << warning;
+  EXPECT_EQ(read_csv(dir_ / "out.csv").size(), 4u);  // the fallback's output is finite and written
+}
+
+TEST_F(FilterReplay, EmptyMeasurementsAreAnErrorUnlessAllowed) {
+  const auto config = write("k.json", R"({"F": 1, "H": [[1]], "Q": 0.01, "R": 0.1})");
+  for (const char* text : {"", "t,y1\n", "\n\n"}) {
+    const auto meas = write("m.csv", text);
+    EXPECT_EQ(error_of("kf", config, meas),
+              meas.string() +
+                  ": no measurement rows (the file is empty or holds only a header); pass --allow-empty if "
+                  "an empty output is what you want");
+    EXPECT_FALSE(fs::exists(dir_ / "out.csv"));
+  }
+  run_filter_replay("kf", config, dir_ / "m.csv", dir_ / "out.csv", /*allow_empty=*/true);
+  EXPECT_EQ(read_csv(dir_ / "out.csv"), (std::vector<std::vector<std::string>>{{"t", "x1"}}));
+}
+
+TEST_F(FilterReplay, ConfigIsReadWithTheLimitsOfEveryRgbdflowJsonFile) {
+  const auto meas = write("m.csv", "0,1\n");
+  const auto dup = write("d.json", R"({"F": 1, "H": [[1]], "Q": 1, "R": 1, "R": -1})");
+  EXPECT_EQ(error_of("kf", dup, meas),
+            dup.string() + ": /R: duplicate key \"R\": the object already has this field (remove one of them)");
+  const auto big = write("b.json", R"({"F": 1, "H": [[1]], "Q": 1e400, "R": 1})");
+  EXPECT_EQ(error_of("kf", big, meas),
+            big.string() + ": /Q = 1e400. Expected a number within the range of a double (magnitude below 1.8e308)");
+}
+
 }  // namespace
 }  // namespace rgbdflow::filters

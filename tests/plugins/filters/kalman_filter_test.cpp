@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <Eigen/Dense>
 
 #include <cmath>
@@ -90,6 +92,30 @@ TEST(KalmanFilter, JosephFormAgreesWithStandardForm) {
     EXPECT_LT((f.state() - x).norm(), 1e-10 * (1 + x.norm())) << k;
     EXPECT_LT((f.covariance() - P).norm(), 1e-10 * P.norm()) << k;
   }
+}
+
+TEST(KalmanFilter, RejectsCovariancesThatAreNotCovariances) {
+  // A negative R would make S indefinite: every update refused, every measurement dropped.
+  const auto message = [](const KalmanParams& p) {
+    try {
+      KalmanFilter f(p);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message(scalar(0.1, -1.0, 4.0, 0.0)),
+            "KalmanFilter: R must be positive definite (a covariance); its smallest eigenvalue is -1.000000");
+  EXPECT_EQ(message(scalar(0.1, 0.0, 4.0, 0.0)).rfind("KalmanFilter: R must be positive definite", 0), 0u);
+  EXPECT_EQ(message(scalar(-0.1, 1.0, 4.0, 0.0)).rfind("KalmanFilter: Q must be positive semidefinite", 0), 0u);
+  EXPECT_EQ(message(scalar(0.1, 1.0, -4.0, 0.0)).rfind("KalmanFilter: P0 must be positive semidefinite", 0), 0u);
+  EXPECT_EQ(message(scalar(0.1, std::numeric_limits<double>::infinity(), 4.0, 0.0)), "KalmanFilter: R must be finite");
+  KalmanParams p = scalar(0.1, 1.0, 4.0, 0.0);
+  p.R = (Eigen::MatrixXd(2, 2) << 1, 0.5, 0, 1).finished();
+  p.H = Eigen::MatrixXd::Ones(2, 1);
+  EXPECT_EQ(message(p), "KalmanFilter: R must be symmetric (a covariance)");
+  // Q = 0 (no process noise) is a covariance.
+  EXPECT_EQ(message(scalar(0.0, 1.0, 0.0, 0.0)), "accepted");
 }
 
 TEST(KalmanFilter, RejectsBadMeasurements) {
