@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The test suite under AddressSanitizer and UndefinedBehaviorSanitizer: a separate build folder
+# (build-asan, Debug with -O1, -fsanitize=address,undefined, RGBDFLOW_NO_MULTIVERSIONING: the
+# target_clones resolvers of the per-pixel kernels crash under ASan at plugin load), then CTest.
+#
+#   scripts/sanitize.sh                  build everything, run the whole suite
+#   scripts/sanitize.sh -R 'core|e2e'    extra arguments go to ctest (a subset)
+#   RGBDFLOW_COMPONENTS="core;tests/core" scripts/sanitize.sh   build a subset of the tree
+#
+# Any sanitizer report fails its test (halt_on_error). TBB's own worker threads are not
+# instrumented; LeakSanitizer is on. The GPU suites skip themselves without a device.
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+ensure_packages
+
+ASAN_BUILD="${RGBDFLOW_ASAN_BUILD_DIR:-$RGBDFLOW_ROOT/build-asan}"
+flags="-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined -DRGBDFLOW_NO_MULTIVERSIONING"
+if [ ! -f "$ASAN_BUILD/build.ninja" ]; then
+  log "configuring $ASAN_BUILD (ASan + UBSan)"
+  cmake -S "$RGBDFLOW_ROOT" -B "$ASAN_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
+    -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_CUDA_FLAGS="-DRGBDFLOW_NO_MULTIVERSIONING" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DCMAKE_MODULE_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DRGBDFLOW_BUILD_BENCHMARKS=OFF -DRGBDFLOW_WITH_CUDA=OFF \
+    -DRGBDFLOW_COMPONENTS="${RGBDFLOW_COMPONENTS:-all}" >/dev/null
+fi
+log "building $ASAN_BUILD (${JOBS} jobs)"
+cmake --build "$ASAN_BUILD" -j "$JOBS"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1:abort_on_error=1:detect_stack_use_after_return=0}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+cd "$ASAN_BUILD"
+log "running the test suite under ASan + UBSan"
+ctest --output-on-failure -j "$JOBS" --timeout 1800 "$@"
