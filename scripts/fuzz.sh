@@ -23,6 +23,9 @@ if [ "${1:-}" = "--replay" ]; then replay=1; shift; elif [[ "${1:-}" =~ ^[0-9]+$
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=("${ALL[@]}")
 
+# ccache off for this build: a clang + sanitizer compile was once served a broken cached result
+# here ("<built-in>: source file is not valid UTF-8"); the fuzz build is small.
+export CCACHE_DISABLE="${CCACHE_DISABLE:-1}"
 CXX_BIN="${CLANG:-clang++}"
 command -v "$CXX_BIN" >/dev/null || { log "$CXX_BIN not found (apt-get install clang)"; exit 1; }
 CC_BIN="${CXX_BIN/clang++/clang}"
