@@ -70,12 +70,15 @@ TumSequence::TumSequence(const fs::path& folder, double max_dt) {
           std::lower_bound(rgb.begin(), rgb.end(), d.stamp, [](const Listed& l, double t) { return l.stamp < t; });
       std::ptrdiff_t best = -1;
       double best_dt = max_dt;
-      for (auto c : {it - 1, it}) {
-        if (c < rgb.begin() || c >= rgb.end()) continue;
-        const double dt = std::abs(c->stamp - d.stamp);
-        if (dt < best_dt && !used[static_cast<std::size_t>(c - rgb.begin())]) {
+      // The candidates by index: it - 1 before begin() (an empty or later rgb list) would be
+      // undefined behaviour (found by tests/fuzz/fuzz_tum).
+      const std::ptrdiff_t at = it - rgb.begin();
+      for (const std::ptrdiff_t c : {at - 1, at}) {
+        if (c < 0 || c >= static_cast<std::ptrdiff_t>(rgb.size())) continue;
+        const double dt = std::abs(rgb[static_cast<std::size_t>(c)].stamp - d.stamp);
+        if (dt < best_dt && !used[static_cast<std::size_t>(c)]) {
           best_dt = dt;
-          best = c - rgb.begin();
+          best = c;
         }
       }
       if (best < 0) continue;

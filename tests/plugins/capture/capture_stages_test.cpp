@@ -11,6 +11,7 @@
 
 #include <rgbdflow/capture/sim/lab_layout.hpp>
 #include <rgbdflow/capture/sim/simulator.hpp>
+#include <rgbdflow/capture/tum.hpp>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -270,6 +271,26 @@ std::vector<TumLine> read_list(const fs::path& p) {
 }
 
 // The excerpt data/tum_fr1_xyz holds 10 associated frames (its README.md, depth.txt).
+// rgb.txt and depth.txt matched by stamp at the edges of the lists: an empty rgb list, a depth
+// frame before the first rgb frame (the nearest-stamp search looks at the element before the
+// first one; found by tests/fuzz/fuzz_tum as undefined behaviour), one after the last.
+TEST_F(CaptureStages, TumListsMatchAtTheEdgesOfTheRgbList) {
+  const fs::path seq = dir_.path() / "lists";
+  fs::create_directories(seq);
+  dir_.write("lists/depth.txt", "# depth\n10.000 depth/a.png\n10.500 depth/b.png\n11.000 depth/c.png\n");
+  dir_.write("lists/rgb.txt", "");
+  EXPECT_TRUE(capture::TumSequence(seq).frames().empty());
+  // 10.005 is nearest to 10.000 (and within 0.02 s); 10.5 has no rgb within 0.02 s; 10.99 is the
+  // last rgb stamp, nearest to 11.0.
+  dir_.write("lists/rgb.txt", "10.005 rgb/a.png\n10.990 rgb/c.png\n");
+  const auto frames = capture::TumSequence(seq).frames();
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].stamp, 10.0);
+  EXPECT_EQ(frames[0].rgb_stamp, 10.005);
+  EXPECT_EQ(frames[1].stamp, 11.0);
+  EXPECT_EQ(frames[1].rgb_stamp, 10.99);
+}
+
 TEST_F(CaptureStages, TumSequencePlaysTenFramesWithStampsDepthAndTruth) {
   const fs::path seq = fs::path(RGBDFLOW_DATA_DIR) / "tum_fr1_xyz";
   ASSERT_TRUE(fs::exists(seq / "depth.txt")) << seq;
