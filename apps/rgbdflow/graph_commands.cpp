@@ -5,6 +5,7 @@
 
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>
+#include <rgbdflow/json_file.hpp>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -33,6 +34,31 @@ extern "C" void on_stop_signal(int sig) {
   g_signal.compare_exchange_strong(none, sig);
   g_stop.store(true);
 }
+
+// Installs on_stop_signal for SIGINT, SIGTERM and SIGHUP for its lifetime (the outermost scope
+// installs and restores; nested ones change nothing). A signal that arrives before the run starts
+// (while plugins load or stages open their files) is kept: the run then stops at once, with its
+// files complete, instead of the process dying and leaving them as .partial.
+class StopSignalScope {
+ public:
+  StopSignalScope() {
+    if (depth_++ > 0) return;
+    g_stop = false;
+    g_signal = 0;
+    for (int i = 0; i < 3; ++i) previous_[i] = std::signal(kSignals[i], on_stop_signal);
+  }
+  ~StopSignalScope() {
+    if (--depth_ > 0) return;
+    for (int i = 0; i < 3; ++i) std::signal(kSignals[i], previous_[i]);
+  }
+  StopSignalScope(const StopSignalScope&) = delete;
+  StopSignalScope& operator=(const StopSignalScope&) = delete;
+
+ private:
+  static constexpr int kSignals[3] = {SIGINT, SIGTERM, SIGHUP};
+  static inline int depth_ = 0;
+  static inline void (*previous_[3])(int) = {};
+};
 
 std::string human_duration(double s) {
   const auto t = static_cast<long>(s + 0.5);
@@ -94,7 +120,31 @@ struct RunArgs {
   bool quiet = false;
 };
 
+// Output paths that cannot be written are bad input (exit 2), reported before the run rather
+// than after it: --out must be a folder (or absent: it is created), --stats and --trace must name
+// a file in a folder that exists (or in --out).
+void check_output_paths(const RunArgs& a) {
+  std::vector<Problem> problems;
+  std::error_code ec;
+  const fs::path out = fs::path(a.out).lexically_normal();
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    problems.push_back({"command line", "--out " + a.out, "exists and is not a folder (expected an output folder)"});
+  for (const auto& [flag, value] : {std::pair{"--stats", &a.stats}, std::pair{"--trace", &a.trace}}) {
+    if (value->empty()) continue;
+    const fs::path file = fs::path(*value).lexically_normal();
+    const fs::path dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
+    if (fs::is_directory(file, ec))
+      problems.push_back({"command line", std::string(flag) + " " + *value, "is a folder (expected a file name)"});
+    else if (dir != out && !fs::is_directory(dir, ec))
+      problems.push_back({"command line", std::string(flag) + " " + *value,
+                          fmt::format("the folder {} does not exist", dir.string())});
+  }
+  if (!problems.empty()) throw InputError(std::move(problems));
+}
+
 int run_command(const GlobalOptions& g, const RunArgs& a) {
+  const StopSignalScope signals;  // from the start: a stop while loading still ends cleanly
+  check_output_paths(a);
   auto registry = make_registry(g);
   Graph graph = load_graph(a.graph, a.sets, *registry);
   RunOptions opt;
@@ -147,14 +197,9 @@ RunResult run_graph(const Graph& graph, const Registry& registry, RunOptions opt
       std::fflush(stderr);
     };
   }
+  const StopSignalScope signals;  // before the stages open their files (in configure)
   Executor exec(graph, registry, opt);
-  g_stop = false;
-  g_signal = 0;
-  const int signals[] = {SIGINT, SIGTERM, SIGHUP};
-  void (*previous[3])(int);
-  for (int i = 0; i < 3; ++i) previous[i] = std::signal(signals[i], on_stop_signal);
   RunResult r = exec.run();
-  for (int i = 0; i < 3; ++i) std::signal(signals[i], previous[i]);
   if (tty) std::fprintf(stderr, "\r\033[K");
   stop_signal = g_signal.load();
   return r;
@@ -244,10 +289,8 @@ void register_graph_commands(CLI::App& app, GlobalOptions& g) {
       Graph graph = load_graph(da->graph, da->sets, *registry);
       json stats;
       if (!da->stats.empty()) {
-        std::ifstream in(da->stats);
-        if (!in) throw InputError(da->stats, "", "cannot read the statistics file");
-        stats = json::parse(in, nullptr, false);
-        if (stats.is_discarded()) throw InputError(da->stats, "", "not a JSON statistics file");
+        stats = read_json_file(da->stats);
+        if (!stats.is_object()) throw InputError(da->stats, "", "not a JSON statistics file (expected an object)");
       }
       std::cout << to_dot(graph, da->stats.empty() ? nullptr : &stats);
       return kExitOk;
