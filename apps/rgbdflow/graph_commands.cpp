@@ -67,10 +67,10 @@ void print_stage(const Registry::Entry& e) {
     if (ps.empty()) return;
     s += fmt::format("  {}:\n", title);
     for (const auto& p : ps)
-      s += fmt::format("    {:<22} {}{}{}{}\n", p.name, p.type,
+      s += fmt::format("    {:<22} {}{}{}{}{}\n", p.name, p.type,
                        p.multiplicity == PortMultiplicity::kPerCamera ? " (per camera)" : "",
                        p.optional && p.multiplicity == PortMultiplicity::kSingle ? " (optional)" : "",
-                       p.description.empty() ? "" : "  " + p.description);
+                       p.reads_regions ? " (reads regions)" : "", p.description.empty() ? "" : "  " + p.description);
   };
   ports("inputs", i.inputs);
   ports("outputs", i.outputs);

@@ -227,6 +227,7 @@ struct Executor::Impl {
       ctx.output_dir = options.output_dir;
       ctx.max_ticks = limit.value_or(0);
       ctx.realtime = options.realtime;
+      ctx.outputs = output_uses(graph, n->index);
       try {
         n->stage->configure(n->spec->params, ctx);
       } catch (const InputError& e) {

@@ -32,6 +32,34 @@ int Graph::find(const std::string& id) const {
 
 namespace {
 
+// The port of a slot: the last port whose first slot is at or before it.
+std::size_t port_of_slot(const std::vector<std::size_t>& offsets, std::size_t slot) {
+  std::size_t port = 0;
+  for (std::size_t p = 0; p < offsets.size(); ++p)
+    if (offsets[p] <= slot) port = p;
+  return port;
+}
+
+}  // namespace
+
+std::vector<OutputUse> output_uses(const Graph& g, std::size_t node) {
+  const GraphNode& n = g.nodes.at(node);
+  std::vector<OutputUse> uses(n.info->outputs.size(), OutputUse{false, false});
+  std::vector<bool> whole(uses.size(), false);
+  for (const auto& e : g.edges) {
+    if (e.from_node != node) continue;
+    const std::size_t port = port_of_slot(n.layout.output_offset, e.from_slot);
+    const GraphNode& to = g.nodes[e.to_node];
+    const PortSpec& in = to.info->inputs[port_of_slot(to.layout.input_offset, e.to_slot)];
+    uses[port].connected = true;
+    if (!in.reads_regions) whole[port] = true;
+  }
+  for (std::size_t p = 0; p < uses.size(); ++p) uses[p].regions_only = uses[p].connected && !whole[p];
+  return uses;
+}
+
+namespace {
+
 const std::vector<std::string> kTopLevelKeys = {"description", "extends", "rig",   "cameras",    "frames",
                                                 "in_flight",   "nodes",   "edges", "per_camera", "set"};
 const std::vector<std::string> kNodeKeys = {"id", "stage", "params", "on_error", "remove"};

@@ -160,11 +160,28 @@ std::shared_ptr<Message> RgbdFrame::read_payload(BinaryReader& r) {
   return f;
 }
 
+DepthRegions::~DepthRegions() = default;
+
+cv::Mat DepthFrame::colour_image() const {
+  if (!bgr.empty() || !regions || depth.empty()) return bgr;
+  cv::Mat out;
+  regions->colour(depth, cv::Rect(0, 0, depth.cols, depth.rows), out);
+  return out;
+}
+
+cv::Mat DepthFrame::xyz_image() const {
+  if (!xyz.empty() || !regions || depth.empty()) return xyz;
+  cv::Mat out;
+  regions->xyz(depth, cv::Rect(0, 0, depth.cols, depth.rows), out);
+  return out;
+}
+
+// Images left to `regions` are written whole: a recording does not depend on who read the frame.
 void DepthFrame::write_payload(BinaryWriter& w) const {
   w.put<std::uint8_t>(valid);
   w.put(depth);
-  w.put(xyz);
-  w.put(bgr);
+  w.put(xyz_image());
+  w.put(colour_image());
   put_truth(w, truth);
 }
 std::shared_ptr<Message> DepthFrame::read_payload(BinaryReader& r) {

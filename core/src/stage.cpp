@@ -110,6 +110,7 @@ json StageInfo::to_json() const {
                 {"description", p.description},
                 {"per_camera", p.multiplicity == PortMultiplicity::kPerCamera}};
       if (in) j["optional"] = p.optional;
+      if (in && p.reads_regions) j["reads_regions"] = true;
       a.push_back(j);
     }
     return a;
@@ -125,6 +126,18 @@ json StageInfo::to_json() const {
 
 // ---------------------------------------------------------------------------------------------
 // StageContext
+
+bool StageContext::output_connected(const port_detail::Handle& port) const {
+  if (!port.bound()) throw std::logic_error("StageContext::output_connected: the port handle was not declared");
+  return port.index_ >= outputs.size() || outputs[port.index_].connected;
+}
+
+bool StageContext::output_read_whole(const port_detail::Handle& port) const {
+  if (!port.bound()) throw std::logic_error("StageContext::output_read_whole: the port handle was not declared");
+  if (port.index_ >= outputs.size()) return true;
+  const OutputUse& u = outputs[port.index_];
+  return u.connected && !u.regions_only;
+}
 
 const CameraSpec& StageContext::camera_spec() const {
   if (camera < 0 || !rig || static_cast<std::size_t>(camera) >= rig->cameras.size())

@@ -8,7 +8,8 @@
 namespace rgbdflow::testing {
 
 StageRunner::StageRunner(const Registry& registry, const std::string& stage, const nlohmann::json& params,
-                         std::shared_ptr<const Rig> rig, int camera, std::filesystem::path output_dir) {
+                         std::shared_ptr<const Rig> rig, int camera, std::filesystem::path output_dir,
+                         std::vector<OutputUse> outputs) {
   const auto* entry = registry.find(stage);
   if (entry == nullptr) throw std::invalid_argument("StageRunner: no stage '" + stage + "' in the registry");
   info_ = entry->info;
@@ -24,6 +25,7 @@ StageRunner::StageRunner(const Registry& registry, const std::string& stage, con
   ctx_.node_id = "test";
   ctx_.rig = std::move(rig);
   ctx_.camera = camera;
+  ctx_.outputs = std::move(outputs);
   ctx_.output_dir = output_dir.empty() ? std::filesystem::temp_directory_path() : std::move(output_dir);
   layout_ = StageIO::Layout::of(info_, cameras_, camera);
   in_.assign(layout_.input_slots, nullptr);

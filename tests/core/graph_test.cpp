@@ -56,6 +56,28 @@ TEST_F(GraphTest, ValidChainLoadsInTopologicalOrderWithDefaults) {
   EXPECT_EQ(g.edges.size(), 2u);
 }
 
+TEST_F(GraphTest, OutputUsesSayWhichOutputsAreConnectedAndWhetherAnyConsumerReadsThemWhole) {
+  Graph g = load("uses.json", R"({
+    "nodes": [
+      {"id": "src", "stage": "test.source"},
+      {"id": "a", "stage": "test.pass"}, {"id": "b", "stage": "test.pass"}, {"id": "lone", "stage": "test.pass"},
+      {"id": "r1", "stage": "test.region_sink"}, {"id": "r2", "stage": "test.region_sink"},
+      {"id": "r3", "stage": "test.region_sink"}, {"id": "s", "stage": "test.sink"}
+    ],
+    "edges": ["src.out -> a.in", "src.out -> b.in", "src.out -> lone.in", "a.out -> r1.in", "a.out -> r3.in",
+              "b.out -> r2.in", "b.out -> s.in"]
+  })");
+  auto uses = [&](const char* id) {
+    const auto u = output_uses(g, static_cast<std::size_t>(g.find(id)));
+    EXPECT_EQ(u.size(), 1u) << id;
+    return std::make_pair(u.at(0).connected, u.at(0).regions_only);
+  };
+  EXPECT_EQ(uses("src"), std::make_pair(true, false));    // test.pass reads whole
+  EXPECT_EQ(uses("a"), std::make_pair(true, true));       // only region readers
+  EXPECT_EQ(uses("b"), std::make_pair(true, false));      // a region reader and a whole one
+  EXPECT_EQ(uses("lone"), std::make_pair(false, false));  // nothing connected
+}
+
 TEST_F(GraphTest, JsonSyntaxErrorNamesLineAndColumn) {
   const auto p = problems("bad.json", "{\n  \"nodes\": [\n    {\"id\": \"a\",, }\n  ]\n}\n");
   ASSERT_EQ(p.size(), 1u);

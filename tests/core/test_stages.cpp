@@ -211,6 +211,18 @@ class RulesStage final : public Stage {
   void process(StageIO& io) override { io.emit(0, std::make_shared<TestValue>(*io.input<TestValue>(0))); }
 };
 
+// test.region_sink: an input that reads regions only (PortSpec::reads_regions).
+class RegionSink final : public Stage {
+ public:
+  static StageInfo info() {
+    StageInfo i = StageInfo("test.region_sink", "reads regions of its input").input<TestValue>("in");
+    i.inputs.back().reads_regions = true;
+    return i;
+  }
+  void configure(const nlohmann::json&, const StageContext&) override {}
+  void process(StageIO&) override {}
+};
+
 class OtherSink final : public Stage {
  public:
   static StageInfo info() { return StageInfo("test.other_sink", "takes another type").input<OtherValue>("in"); }
@@ -228,6 +240,7 @@ void add_test_stages(Registry& r) {
   r.add<JoinStage>();
   r.add<ParamsStage>();
   r.add<OtherSink>();
+  r.add<RegionSink>();
   r.add<RulesStage>();
 }
 

@@ -144,6 +144,12 @@ struct RGBDFLOW_API Graph {
   int find(const std::string& id) const;  // node index or -1
 };
 
+// How the graph uses each output port of node `node` (by port position): connected when an edge
+// leaves it, regions_only when every input it feeds reads regions only (PortSpec::reads_regions).
+// The executor hands these to the stage (StageContext::outputs), so a stage can skip the work of
+// an unconnected output or leave out full-frame images nobody reads whole.
+RGBDFLOW_API std::vector<OutputUse> output_uses(const Graph& g, std::size_t node);
+
 // Reads a graph file and everything it extends. Throws InputError.
 RGBDFLOW_API GraphDocument load_graph_document(const std::filesystem::path& file);
 // Adds command-line overrides ("node.param=value", "node.stage=name"); values are JSON when they

@@ -60,6 +60,25 @@ struct RGBDFLOW_API RgbdFrame final : MessageOf<RgbdFrame> {
   nlohmann::json fields() const override;
 };
 
+// A DepthFrame's registered colour and xyz computed on demand, region by region: the lazily
+// evaluated view a producer attaches instead of the full-frame images when every consumer of its
+// output reads regions only (PortSpec::reads_regions; docs/architecture.md "Demand-driven work").
+// Every call writes exactly the values the full-frame images would hold at those pixels. The
+// implementation lives in the producer's plugin (depth.pipeline), which stays loaded while its
+// stage exists; do not keep such a frame past the run.
+class RGBDFLOW_API DepthRegions {
+ public:
+  virtual ~DepthRegions();
+  // The pixels of `roi` (clipped to the frame) of the registered colour (CV_8UC3) or of xyz
+  // (CV_32FC3), written into out(roi). `out` is (re)allocated at the frame's size when its size
+  // or type differs; its pixels outside roi are left as they were. depth: the frame's depth.
+  virtual void colour(const cv::Mat& depth, cv::Rect roi, cv::Mat& out) const = 0;
+  virtual void xyz(const cv::Mat& depth, cv::Rect roi, cv::Mat& out) const = 0;
+  // The registered colour at the pixels (step u', step v') of the frame, as an image of
+  // ceil(w / step) x ceil(h / step) pixels: out(v', u') = colour(step v', step u').
+  virtual void colour_subsampled(const cv::Mat& depth, int step, cv::Mat& out) const = 0;
+};
+
 // Depth after validity, correction and temporal filtering, with its 3D points and the colour
 // registered at each depth pixel.
 struct RGBDFLOW_API DepthFrame final : MessageOf<DepthFrame> {
@@ -68,7 +87,15 @@ struct RGBDFLOW_API DepthFrame final : MessageOf<DepthFrame> {
   cv::Mat depth;       // CV_32FC1 metres, 0 = invalid
   cv::Mat xyz;         // CV_32FC3 camera-frame points (empty when not produced)
   cv::Mat bgr;         // CV_8UC3 colour at each depth pixel (empty when not produced)
+  // Set instead of bgr and xyz when every consumer reads regions only: they are then computed
+  // on demand, per region (null otherwise).
+  std::shared_ptr<const DepthRegions> regions;
   std::shared_ptr<const GroundTruth> truth;
+
+  // The full-frame images whether produced or on demand (computed whole from `regions` when
+  // the producer left them out; empty when neither).
+  cv::Mat colour_image() const;
+  cv::Mat xyz_image() const;
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);

@@ -17,6 +17,7 @@
 namespace rgbdflow {
 
 class StageIO;
+struct StageContext;
 template <typename Options>
 class StageSpec;
 
@@ -31,6 +32,7 @@ class Handle {
  protected:
   std::size_t index_ = kUnbound;
   friend class ::rgbdflow::StageIO;
+  friend struct ::rgbdflow::StageContext;
   template <typename Options>
   friend class ::rgbdflow::StageSpec;
 };

@@ -68,6 +68,19 @@ struct PortSpec {
   std::string description;
   PortMultiplicity multiplicity = PortMultiplicity::kSingle;
   bool optional = false;  // inputs only: may be left unconnected (then null)
+  // Inputs only: the stage reads only regions of the message's images and accepts a message whose
+  // images are computed on demand (a DepthFrame with `regions` and no bgr/xyz: the stage asks for
+  // the pixels it needs). A producer whose every consumer reads regions may leave its full-frame
+  // images out (StageContext::output_read_whole). Declared with StageSpec::region_input().
+  bool reads_regions = false;
+};
+
+// How the graph uses one output port of a node: whether any edge leaves it, and whether every
+// input it feeds reads regions only (PortSpec::reads_regions). Computed by the graph
+// (output_uses() in graph.hpp) and handed to the stage in its StageContext.
+struct OutputUse {
+  bool connected = true;
+  bool regions_only = false;  // connected, and every consumer reads regions only
 };
 
 // Builder for one parameter's JSON Schema, e.g. Param::number(0.6).exclusive_minimum(0).
@@ -172,6 +185,16 @@ struct RGBDFLOW_API StageContext {
   std::filesystem::path output_dir;  // --out folder (created before configure)
   std::uint64_t max_ticks = 0;       // ticks requested for the run (0 = until the sources end)
   bool realtime = false;             // sources pace themselves to their frame rate
+  // Per output port, by position: how the graph uses it. Empty (a stage made by hand, a test):
+  // every output counts as connected and read whole, so a stage produces everything.
+  std::vector<OutputUse> outputs;
+
+  // Whether any edge leaves the output port: a stage may skip the work of an unconnected output
+  // (it must still emit a message on it every tick).
+  bool output_connected(const port_detail::Handle& port) const;
+  // Whether some consumer of the output reads its message whole: when false, the stage may leave
+  // out the full-frame images that its consumers compute per region on demand.
+  bool output_read_whole(const port_detail::Handle& port) const;
 
   const CameraSpec& camera_spec() const;  // throws when camera < 0
   // An absolute path for a parameter value: relative values resolve against graph_dir.

@@ -265,6 +265,14 @@ class StageSpec {
   StageSpec& input(Input<T>& port, std::string name, std::string description = {}) {
     return add_input(port, {std::move(name), T::kTypeName, std::move(description)});
   }
+  // An input that reads only regions of its message's images (PortSpec::reads_regions): the
+  // stage handles a message whose images are computed on demand (DepthFrame::regions).
+  template <typename T>
+  StageSpec& region_input(Input<T>& port, std::string name, std::string description = {}) {
+    PortSpec p{std::move(name), T::kTypeName, std::move(description)};
+    p.reads_regions = true;
+    return add_input(port, std::move(p));
+  }
   template <typename T>
   StageSpec& optional_input(Input<T>& port, std::string name, std::string description = {}) {
     return add_input(port, {std::move(name), T::kTypeName, std::move(description), PortMultiplicity::kSingle, true});

@@ -37,9 +37,11 @@ class RGBDFLOW_API StageRunner {
  public:
   // camera: the rig camera of a per-camera node (-1: not per camera). rig: null = a rig without
   // cameras. output_dir: the run's output folder (default: the system's temporary folder).
+  // outputs: how a graph would use each output port (StageContext::outputs); empty = every output
+  // connected and read whole.
   StageRunner(const Registry& registry, const std::string& stage,
               const nlohmann::json& params = nlohmann::json::object(), std::shared_ptr<const Rig> rig = nullptr,
-              int camera = -1, std::filesystem::path output_dir = {});
+              int camera = -1, std::filesystem::path output_dir = {}, std::vector<OutputUse> outputs = {});
   ~StageRunner();
   StageRunner(const StageRunner&) = delete;
   StageRunner& operator=(const StageRunner&) = delete;
