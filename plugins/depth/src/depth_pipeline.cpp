@@ -16,8 +16,9 @@ DepthPipeline::DepthPipeline(const CameraSpec& camera, const DepthPipelineOption
     : options_(options),
       grid_(grid_of(camera)),
       lut_(DepthLut::for_camera(camera, options.lut)),
-      registration_(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered, options.colour_hole_fill),
-      rays_(registration_.rays()),  // the same grid's rays: a lens is undistorted once
+      registration_(std::make_shared<const ColourRegistration>(grid_, camera.rgb, camera.ir_to_rgb,
+                                                               camera.depth_registered, options.colour_hole_fill)),
+      rays_(registration_->rays()),  // the same grid's rays: a lens is undistorted once
       row_depth_(grid_.width),
       row_filled_(grid_.width),
       row_index_(grid_.width) {
@@ -42,11 +43,11 @@ RGBDFLOW_PIXEL_CLONES void DepthPipeline::process_into(const cv::Mat& raw, const
     throw std::invalid_argument("depth pipeline: raw depth must be CV_16UC1 of " + std::to_string(grid_.width) + "x" +
                                 std::to_string(grid_.height));
   const bool want_colour = options_.outputs & kOutputColour;
-  if (want_colour && (colour.type() != CV_8UC3 || colour.cols != registration_.rgb_width() ||
-                      colour.rows != registration_.rgb_height() || !colour.isContinuous()))
+  if (want_colour && (colour.type() != CV_8UC3 || colour.cols != registration_->rgb_width() ||
+                      colour.rows != registration_->rgb_height() || !colour.isContinuous()))
     throw std::invalid_argument("depth pipeline: colour must be continuous CV_8UC3 of " +
-                                std::to_string(registration_.rgb_width()) + "x" +
-                                std::to_string(registration_.rgb_height()));
+                                std::to_string(registration_->rgb_width()) + "x" +
+                                std::to_string(registration_->rgb_height()));
   const bool want_depth = options_.outputs & kOutputDepth;
   const bool want_xyz = options_.outputs & kOutputXyz;
   const cv::Size size(grid_.width, grid_.height);
@@ -67,9 +68,9 @@ RGBDFLOW_PIXEL_CLONES void DepthPipeline::process_into(const cv::Mat& raw, const
                          filter_->coefficients(), w);
     if (want_xyz) detail::back_project_table_row(rays_, v, z, xyz_out.ptr<float>(v), w);
     if (want_colour) {
-      registration_.row_indices(v, z, row_filled_.data(), row_index_.data());
+      registration_->row_indices(v, z, row_filled_.data(), row_index_.data());
       detail::gather_row(colour.data, row_index_.data(), colour_out.ptr<std::uint8_t>(v), w,
-                         registration_.rgb_width() * registration_.rgb_height() - 1);
+                         registration_->rgb_width() * registration_->rgb_height() - 1);
     }
   }
 }

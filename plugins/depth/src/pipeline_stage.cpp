@@ -16,7 +16,15 @@
 //          registration    bool, default true     colour registered to the depth grid (bgr)
 //          colour_hole_fill int px, default 3     colour also for depth holes, from the nearest
 //                                                 valid depth of the row (projection.hpp)
+//          full_frame      bool, default false    bgr and xyz of every pixel even when every
+//                                                 consumer reads regions only (see below)
+// Demand-driven (docs/architecture.md): when every consumer of `depth` reads regions only
+// (markers.detect), the frame carries depth and, instead of bgr and xyz, DepthFrame::regions:
+// registration and back-projection computed by the consumer for the pixels it reads, bit for
+// bit the full-frame values. With any consumer reading the frame whole (a recorder, a user's
+// stage), bgr and xyz are computed for every pixel as before.
 // Example: {"id": "depth_${camera}", "stage": "depth.pipeline", "params": {"temporal_filter": true}}
+#include "depth_regions.hpp"
 #include "pipeline_stage_base.hpp"
 
 #include <rgbdflow/depth/depth_pipeline.hpp>
@@ -41,6 +49,10 @@ class PipelineStage final : public PipelineStageBase<stage::MatPool> {
   }
   void run(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth, cv::Mat& xyz, cv::Mat& bgr) override {
     pipeline_->process_into(raw, colour, depth, xyz, bgr);
+  }
+  bool regions_supported() const override { return true; }
+  std::shared_ptr<const DepthRegions> regions_for(const cv::Mat& colour) override {
+    return std::make_shared<const RegionProjector>(pipeline_->registration(), colour);
   }
 
  private:

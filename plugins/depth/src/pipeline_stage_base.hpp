@@ -22,6 +22,9 @@ namespace rgbdflow::depth {
 // (kOutputColour, set per frame when the frame has colour). baseline.depth reads the same struct.
 struct PipelineStageOptions : DepthPipelineOptions {
   bool registration = true;
+  // Compute the registered colour and xyz of every pixel even when every consumer reads regions
+  // only (the behaviour before demand-driven work; for benchmarks and comparisons).
+  bool full_frame = false;
 };
 
 // The parameters the twins share with baseline.depth (which has no hole fill): validity and its
@@ -48,6 +51,8 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
     s.output(depth_, "depth", "depth (m), xyz and colour on the depth grid");
     declare_depth_chain_params(s);
     stage::declare_colour_hole_fill(s, &PipelineStageOptions::colour_hole_fill);
+    s.param("full_frame", &PipelineStageOptions::full_frame)
+        .describe("registered colour and xyz of every pixel even when every consumer reads regions only");
     s.stateful();
   }
 
@@ -59,6 +64,11 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
     options_.filter.disparity = camera_.disparity;
     options_.outputs = kOutputDepth | kOutputXyz;
     registration_ = o.registration;
+    // Demand-driven: when no consumer reads the frame whole (every one reads regions, or the
+    // output is not connected), the full-frame registration and back-projection are left out
+    // and the frame carries them on demand (DepthFrame::regions) instead. Only for frames with
+    // colour; a twin without on-demand support always computes everything.
+    on_demand_ = regions_supported() && !o.full_frame && !ctx.output_read_whole(depth_);
     // Built now for the rig's description (checks the options); rebuilt once if the frames say
     // otherwise (a TUM recording on a Kinect rig).
     build(camera_, registration_);
@@ -72,8 +82,14 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
     if (!matches(*frame, colour)) build(stage::camera_for_frame(camera_, *frame), colour);
     const cv::Size size = frame->depth.size();
     out->depth = depth_pool_.acquire(size, CV_32FC1);
-    out->xyz = xyz_pool_.acquire(size, CV_32FC3);
     cv::Mat unused;
+    if (colour && on_demand_) {
+      run(frame->depth, cv::Mat(), out->depth, unused, unused);
+      out->regions = regions_for(frame->bgr);
+      out->valid = true;
+      return io.emit(depth_, std::move(out));
+    }
+    out->xyz = xyz_pool_.acquire(size, CV_32FC3);
     if (colour) out->bgr = bgr_pool_.acquire(size, CV_8UC3);
     run(frame->depth, colour ? frame->bgr : cv::Mat(), out->depth, out->xyz, colour ? out->bgr : unused);
     out->valid = true;
@@ -88,8 +104,12 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   virtual void check_available() {}
   // (Re)builds the pipeline for a camera description and options.
   virtual void make_pipeline(const CameraSpec& camera, const DepthPipelineOptions& options) = 0;
-  // Runs it on one frame, writing into the given images.
+  // Runs it on one frame, writing into the given images (only depth when built on demand).
   virtual void run(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth, cv::Mat& xyz, cv::Mat& bgr) = 0;
+  // Whether the stage can attach on-demand colour and xyz (regions_for) instead of computing them.
+  virtual bool regions_supported() const { return false; }
+  // The on-demand colour and xyz of the frame just run, with its raw colour.
+  virtual std::shared_ptr<const DepthRegions> regions_for(const cv::Mat& /*colour*/) { return nullptr; }
 
   // Declared in the base: destroyed after the derived stage's pipeline, so nothing is still
   // written into them.
@@ -109,7 +129,10 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
 
   void build(const CameraSpec& camera, bool colour) {
     DepthPipelineOptions o = options_;
-    if (colour) o.outputs |= kOutputColour;
+    if (colour && on_demand_)
+      o.outputs = kOutputDepth;  // registration and xyz on demand
+    else if (colour)
+      o.outputs |= kOutputColour;
     make_pipeline(camera, o);
     built_ = true;
     built_for_ = camera;
@@ -120,7 +143,7 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   Output<DepthFrame> depth_;
   CameraSpec camera_, built_for_;
   DepthPipelineOptions options_;
-  bool registration_ = true, built_colour_ = false, built_ = false;
+  bool registration_ = true, built_colour_ = false, built_ = false, on_demand_ = false;
 };
 
 }  // namespace rgbdflow::depth

@@ -58,6 +58,23 @@ RGBDFLOW_PIXEL_CLONES void back_project(const cv::Mat& depth, const Intrinsics& 
     detail::back_project_table_row(rays, v, depth.ptr<float>(v), xyz.ptr<float>(v), depth.cols);
 }
 
+RGBDFLOW_PIXEL_CLONES void back_project_region(const cv::Mat& depth, const RayTable& rays, cv::Rect roi, cv::Mat& xyz) {
+  if (depth.type() != CV_32FC1 || depth.cols != rays.width || depth.rows != rays.height)
+    throw std::invalid_argument("back_project_region: depth must be CV_32FC1 of the ray table's size");
+  xyz.create(depth.size(), CV_32FC3);
+  roi &= cv::Rect(0, 0, depth.cols, depth.rows);
+  if (roi.area() == 0) return;
+  const int u0 = roi.x, n = roi.width;
+  for (int v = roi.y; v < roi.y + roi.height; ++v) {
+    const float* z = depth.ptr<float>(v) + u0;
+    float* out = xyz.ptr<float>(v) + 3 * u0;
+    if (rays.per_pixel())
+      detail::back_project_rays_row(z, rays.rx_row(v) + u0, rays.ry_row(v) + u0, out, n);
+    else
+      detail::back_project_row(z, rays.ax.data() + u0, rays.by[v], out, n);
+  }
+}
+
 namespace {
 
 // The largest undistorted r^2 of the image's border pixels, with a 10 % margin on r: a point
@@ -131,6 +148,73 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float*
   } else {
     detail::registration_row(depth_row, rays_.ax.data(), rays_.by[row], r_, t_, fx_, fy_, cx_, cy_, rgb_w_, rgb_h_,
                              index_out, w_);
+  }
+}
+
+RGBDFLOW_PIXEL_CLONES void ColourRegistration::segment_indices(int row, const float* depth_row, int u0, int u1,
+                                                               float* scratch, int* index_out) const {
+  const int n = u1 - u0;
+  if (n <= 0) return;
+  const float* z = depth_row + u0;
+  if (hole_fill_ > 0) {
+    // The fill of pixel u reads depth within hole_fill_ of u: fill the widened segment (clipped to
+    // the row, whose ends the full-row fill treats alike) and keep its middle.
+    const int a = std::max(0, u0 - hole_fill_), b = std::min(w_, u1 + hole_fill_);
+    detail::hole_fill_row(depth_row + a, scratch, b - a, hole_fill_);
+    z = scratch + (u0 - a);
+  }
+  if (identity_) {
+    const int base = row * w_ + u0;
+    for (int i = 0; i < n; ++i) index_out[i] = z[i] > 0.0f ? base + i : -1;
+  } else if (lens_) {
+    detail::LensParams lens;
+    lens.k1 = dist_[0];
+    lens.k2 = dist_[1];
+    lens.p1 = dist_[2];
+    lens.p2 = dist_[3];
+    lens.k3 = dist_[4];
+    lens.r2_max = r2_max_;
+    detail::registration_lens_row(z, rays_.rx_row(row) + u0, rays_.ry_row(row) + u0, r_, t_, fx_, fy_, cx_, cy_, lens,
+                                  rgb_w_, rgb_h_, index_out, n);
+  } else {
+    detail::registration_row(z, rays_.ax.data() + u0, rays_.by[row], r_, t_, fx_, fy_, cx_, cy_, rgb_w_, rgb_h_,
+                             index_out, n);
+  }
+}
+
+RGBDFLOW_PIXEL_CLONES void ColourRegistration::subsampled_indices(int row, const float* depth_row, int step,
+                                                                  float* scratch, int* index_out) const {
+  if (step < 1) throw std::invalid_argument("colour registration: subsampling step must be >= 1");
+  const int n = (w_ + step - 1) / step;
+  const float* z = depth_row;
+  if (hole_fill_ > 0) {
+    detail::hole_fill_row(depth_row, scratch, w_, hole_fill_);
+    z = scratch;
+  }
+  // The sampled pixels' depth and rays, contiguous, through the same per-pixel formulas.
+  float* zs = scratch + w_;
+  float* xs = scratch + 2 * w_;
+  float* ys = scratch + 3 * w_;
+  for (int i = 0; i < n; ++i) zs[i] = z[i * step];
+  if (identity_) {
+    const int base = row * w_;
+    for (int i = 0; i < n; ++i) index_out[i] = zs[i] > 0.0f ? base + i * step : -1;
+  } else if (lens_) {
+    detail::LensParams lens;
+    lens.k1 = dist_[0];
+    lens.k2 = dist_[1];
+    lens.p1 = dist_[2];
+    lens.p2 = dist_[3];
+    lens.k3 = dist_[4];
+    lens.r2_max = r2_max_;
+    for (int i = 0; i < n; ++i) {
+      xs[i] = rays_.rx_row(row)[i * step];
+      ys[i] = rays_.ry_row(row)[i * step];
+    }
+    detail::registration_lens_row(zs, xs, ys, r_, t_, fx_, fy_, cx_, cy_, lens, rgb_w_, rgb_h_, index_out, n);
+  } else {
+    for (int i = 0; i < n; ++i) xs[i] = rays_.ax[static_cast<std::size_t>(i) * step];
+    detail::registration_row(zs, xs, rays_.by[row], r_, t_, fx_, fy_, cx_, cy_, rgb_w_, rgb_h_, index_out, n);
   }
 }
 

@@ -5,7 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace rgbdflow::depth {
 namespace {
@@ -161,6 +165,81 @@ TEST(BackProject, RoundTripThroughProjection) {
       worst = std::max({worst, std::abs(px.x() - u), std::abs(px.y() - v)});
     }
   EXPECT_LT(worst, 1e-3);
+}
+
+// Region and subsampled registration against the full-row registration on the same depth: the
+// indices (hence the colours) must be the same integers at every pixel, bit for bit, for every
+// kind of projection (pinhole, through a lens, identity) and with and without the hole fill.
+struct RegionCase {
+  const char* name;
+  bool lens, identity;
+  int hole_fill;
+};
+
+class RegionRegistration : public ::testing::TestWithParam<RegionCase> {};
+
+TEST_P(RegionRegistration, SegmentsAndSubsampledRowsEqualTheFullRow) {
+  const RegionCase c = GetParam();
+  Intrinsics ir = kIr, rgb = c.identity ? kIr : kRgb;
+  if (c.lens) rgb.distortion = {0.08, -0.15, 0.001, -0.0005, 0.02};
+  RigidTransform t;
+  t.R = Eigen::AngleAxisd(0.02, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+  t.T = {0.025, -0.004, 0.006};
+  const ColourRegistration reg(ir, rgb, t, c.identity, c.hole_fill);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> z(0.6f, 5.0f);
+  std::uniform_int_distribution<int> hole(0, 5);
+  std::vector<float> row(640), scratch(4 * 640);
+  std::vector<int> full(640), part(641);  // one more: nothing is written past a segment
+  int valid = 0;
+  for (int v : {0, 1, 137, 240, 479}) {
+    for (int u = 0; u < 640; ++u) row[u] = hole(rng) == 0 ? 0.0f : z(rng);
+    reg.row_indices(v, row.data(), scratch.data(), full.data());
+    for (auto [u0, u1] : {std::pair{0, 640}, {0, 1}, {1, 2}, {2, 9}, {300, 377}, {633, 640}, {639, 640}, {5, 5}}) {
+      std::fill(part.begin(), part.end(), -7);
+      reg.segment_indices(v, row.data(), u0, u1, scratch.data(), part.data());
+      for (int i = 0; i < u1 - u0; ++i) ASSERT_EQ(part[i], full[u0 + i]) << c.name << " row " << v << " u " << u0 + i;
+      EXPECT_EQ(part[u1 - u0], -7);  // nothing written past the segment
+    }
+    for (int step : {1, 2, 3, 5}) {
+      reg.subsampled_indices(v, row.data(), step, scratch.data(), part.data());
+      for (int i = 0; i * step < 640; ++i) ASSERT_EQ(part[i], full[i * step]) << c.name << " step " << step;
+    }
+    for (int i : full) valid += i >= 0 ? 1 : 0;
+  }
+  EXPECT_GT(valid, 1000);  // most pixels land in the colour image
+}
+
+INSTANTIATE_TEST_SUITE_P(Projections, RegionRegistration,
+                         ::testing::Values(RegionCase{"pinhole", false, false, 0},
+                                           RegionCase{"pinhole_fill", false, false, 3},
+                                           RegionCase{"lens_fill", true, false, 3},
+                                           RegionCase{"identity_fill", false, true, 3}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+TEST(BackProject, RegionEqualsTheWholeFrameAndWritesNothingElse) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> z(0.5f, 5.0f);
+  cv::Mat depth(480, 640, CV_32FC1);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) depth.at<float>(v, u) = u % 11 == 0 ? 0.0f : z(rng);
+  Intrinsics lens = kIr;
+  lens.distortion = {0.05, -0.1, 0.0, 0.0, 0.0};
+  for (const Intrinsics& k : {kIr, lens}) {
+    cv::Mat whole;
+    back_project(depth, k, whole);
+    const RayTable rays(k);
+    cv::Mat part(480, 640, CV_32FC3, cv::Scalar(-1, -1, -1));
+    const cv::Rect roi(13, 200, 101, 57);
+    back_project_region(depth, rays, roi, part);
+    back_project_region(depth, rays, cv::Rect(600, 470, 100, 100), part);  // clipped at the corner
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u) {
+        const bool in = roi.contains({u, v}) || (u >= 600 && v >= 470);
+        const cv::Vec3f want = in ? whole.at<cv::Vec3f>(v, u) : cv::Vec3f(-1, -1, -1);
+        ASSERT_EQ(std::memcmp(&part.at<cv::Vec3f>(v, u), &want, sizeof want), 0) << u << ", " << v;
+      }
+  }
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -63,13 +64,15 @@ class DepthPipeline {
   const Intrinsics& grid() const { return grid_; }
   const DepthLut& lut() const { return lut_; }
   const DepthPipelineOptions& options() const { return options_; }
+  // The registration of this camera (shared: a frame's on-demand colour keeps it alive).
+  const std::shared_ptr<const ColourRegistration>& registration() const { return registration_; }
 
  private:
   DepthPipelineOptions options_;
   Intrinsics grid_;
   DepthLut lut_;
   std::optional<TemporalDepthFilter> filter_;
-  ColourRegistration registration_;
+  std::shared_ptr<const ColourRegistration> registration_;
   RayTable rays_;
   cv::Mat depth_, xyz_, colour_;
   std::vector<float> row_depth_;   // one row, when depth output is off

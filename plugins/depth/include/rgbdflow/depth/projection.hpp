@@ -62,6 +62,10 @@ struct RayTable {
 
 // xyz(v, u) = depth(v, u) * (ray of (u, v)); depth CV_32FC1, xyz CV_32FC3.
 void back_project(const cv::Mat& depth, const Intrinsics& k, cv::Mat& xyz);
+// The same for the pixels of `roi` only, with a grid's RayTable: xyz (CV_32FC3 of depth's size,
+// allocated when it differs) gets at each pixel of roi (clipped to the image) the value
+// back_project writes there, bit for bit; its other pixels are left as they were.
+void back_project_region(const cv::Mat& depth, const RayTable& rays, cv::Rect roi, cv::Mat& xyz);
 
 class ColourRegistration {
  public:
@@ -80,6 +84,14 @@ class ColourRegistration {
   // `row` is the depth row's index; `depth_row` its values; `scratch` a row of width() floats
   // (the hole-filled depth; unused without a hole fill).
   void row_indices(int row, const float* depth_row, float* scratch, int* index_out) const;
+
+  // The same indices for the pixels [u0, u1) of one depth row only (0 <= u0 <= u1 <= width()):
+  // index_out[i] is what row_indices() gives at pixel u0 + i, bit for bit (the hole fill reads
+  // depth_row within hole_fill() pixels of the segment). `scratch`: width() floats.
+  void segment_indices(int row, const float* depth_row, int u0, int u1, float* scratch, int* index_out) const;
+  // The indices of the pixels 0, step, 2 step, ... of one depth row (ceil(width() / step) of
+  // them), each what row_indices() gives at that pixel. `scratch`: 4 width() floats.
+  void subsampled_indices(int row, const float* depth_row, int step, float* scratch, int* index_out) const;
 
   bool identity() const { return identity_; }
   int hole_fill() const { return hole_fill_; }
