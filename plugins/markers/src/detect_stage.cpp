@@ -23,11 +23,19 @@
 //          triangle [0.15, 0, -0.12, 0.12, -0.12, -0.12]   marker (x, y) on the robot, m, front first
 //          tolerance 0.05 m         per triangle side; max_candidates 10
 //          single_blob false; search_window true; window_margin_px 40; lost_after_ticks 5
+//          coarse_step 3            full-frame search (no track) on every 3rd pixel of every 3rd
+//                                   row first, then at full resolution around the hits only
+//                                   (capped at the opening kernel, so nothing is missed)
+// Demand-driven: the depth input reads regions only, so depth.pipeline leaves the full-frame
+// colour registration and xyz out and this stage computes them for the pixels it searches
+// (DepthFrame::regions).
 // Example: {"id": "markers_${camera}", "stage": "markers.detect", "params": {"window_margin_px": 40}}
 #include "detect_stage_base.hpp"
 
 #include <rgbdflow/plugin.hpp>
 
+#include <algorithm>
+#include <cstdint>
 #include <optional>
 
 namespace rgbdflow::markers {
@@ -43,14 +51,72 @@ class DetectStage final : public DetectStageBase {
  protected:
   void configure_detector(const MarkerDetectorOptions& options, const StageContext&) override {
     detector_.emplace(options);  // checks the ranges and limits
+    const BlobFilter& f = options.filter;
+    // Coarse hits to the full-resolution window: every pixel of a blob lies within
+    // (kernel - 1) + close pixels of a hit, and its opening and closing read kernel / 2 +
+    // close / 2 pixels further; a little more keeps the window's edge well away.
+    pad_ = 2 * (std::max(f.kernel_size, 1) + std::max(f.close_size, 1)) + 4;
   }
+  bool reads_regions() const override { return true; }
+
   const MarkerDetection& detect(const DepthFrame& frame, const cv::Rect& window) override {
-    return window.area() > 0 ? detector_->detect(frame.bgr, frame.xyz, window)
-                             : detector_->detect(frame.bgr, frame.xyz);
+    const cv::Size size = frame.bgr.empty() ? frame.depth.size() : frame.bgr.size();
+    const cv::Rect full(0, 0, size.width, size.height);
+    cv::Rect w = window.area() > 0 ? (window & full) : cv::Rect();
+    if (w.area() == 0) {
+      // Full-frame search: coarse first, then full resolution around the hits only.
+      if (coarse_step() > 1) {
+        w = coarse_hits(frame) & full;
+        if (w.area() == 0) return none_;
+      } else {
+        w = full;
+      }
+    }
+    if (!frame.regions || (!frame.bgr.empty() && !frame.xyz.empty())) return detector_->detect(frame.bgr, frame.xyz, w);
+    // On demand: registration and back-projection of the window's pixels only.
+    frame.regions->colour(frame.depth, w, bgr_);
+    frame.regions->xyz(frame.depth, w, xyz_);
+    return detector_->detect(bgr_, xyz_, w);
   }
 
  private:
+  // The box (full-resolution pixels, not clipped) around every pixel of the coarse grid whose colour
+  // is in the HSV range, widened by pad_ (empty: no hit).
+  cv::Rect coarse_hits(const DepthFrame& frame) {
+    const int step = coarse_step();
+    if (frame.regions && frame.bgr.empty()) {
+      frame.regions->colour_subsampled(frame.depth, step, coarse_);
+    } else {
+      coarse_.create((frame.bgr.rows + step - 1) / step, (frame.bgr.cols + step - 1) / step, CV_8UC3);
+      for (int j = 0; j < coarse_.rows; ++j) {
+        const cv::Vec3b* src = frame.bgr.ptr<cv::Vec3b>(j * step);
+        cv::Vec3b* dst = coarse_.ptr<cv::Vec3b>(j);
+        for (int i = 0; i < coarse_.cols; ++i) dst[i] = src[i * step];
+      }
+    }
+    threshold_hsv(coarse_, detector_->options().range, coarse_hsv_, coarse_mask_);
+    int u0 = coarse_mask_.cols, v0 = coarse_mask_.rows, u1 = -1, v1 = -1;
+    for (int j = 0; j < coarse_mask_.rows; ++j) {
+      const std::uint8_t* m = coarse_mask_.ptr<std::uint8_t>(j);
+      for (int i = 0; i < coarse_mask_.cols; ++i)
+        if (m[i]) {
+          u0 = std::min(u0, i);
+          u1 = std::max(u1, i);
+          v0 = std::min(v0, j);
+          v1 = std::max(v1, j);
+        }
+    }
+    if (u1 < 0) return {};
+    const cv::Rect box(u0 * step - pad_, v0 * step - pad_, (u1 - u0) * step + 1 + 2 * pad_,
+                       (v1 - v0) * step + 1 + 2 * pad_);
+    return box;
+  }
+
   std::optional<MarkerDetector> detector_;
+  MarkerDetection none_;  // a search without candidates: no markers, pose invalid
+  int pad_ = 16;
+  cv::Mat bgr_, xyz_;  // on-demand colour and xyz, full size, valid inside the window searched
+  cv::Mat coarse_, coarse_hsv_, coarse_mask_;
 };
 
 RGBDFLOW_REGISTER_STAGE(DetectStage);

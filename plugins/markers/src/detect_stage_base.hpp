@@ -9,6 +9,11 @@
 // more than lost_after_ticks ticks), the full frame is searched in the same tick. Window hits and
 // full-frame searches are counted and logged at finish.
 //
+// Demand-driven input: the depth input reads regions only (PortSpec::reads_regions), so
+// depth.pipeline may send frames whose colour and xyz are computed on demand
+// (DepthFrame::regions); markers.detect asks for the search window's pixels only, and a twin that
+// does not (reads_regions() false) gets the frame made whole first.
+//
 // A derived stage implements prepare() (once per valid frame) and detect() (once per search).
 // Header-only: each plugin compiles its own copy (plugins have hidden visibility).
 #pragma once
@@ -20,6 +25,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -34,6 +40,9 @@ struct DetectStageOptions : MarkerDetectorOptions {
   bool search_window = true;
   int window_margin_px = 40;
   std::int64_t lost_after_ticks = 5;
+  // Full-frame searches (no track) run first on every coarse_step-th pixel of every
+  // coarse_step-th row, then at full resolution only around the coarse hits (markers.detect).
+  int coarse_step = 3;
 };
 
 class DetectStageBase : public StageOf<DetectStageOptions> {
@@ -42,7 +51,7 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
   // with s.stage() and calls this one.
   void declare(StageSpec<DetectStageOptions>& s) override {
     using O = DetectStageOptions;
-    s.input(depth_, "depth", "xyz and colour registered on the depth grid");
+    s.region_input(depth_, "depth", "xyz and colour registered on the depth grid (read per region)");
     s.output(pose_, "pose", "robot pose in the camera frame (valid = false: no measurement)");
     s.stateful();
     declare_detector_params(s);
@@ -54,6 +63,12 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
     s.param("lost_after_ticks", &O::lost_after_ticks)
         .minimum(1)
         .describe("ticks without detection after which the full frame is searched at once");
+    s.param("coarse_step", &O::coarse_step)
+        .minimum(1)
+        .maximum(16)
+        .describe(
+            "full-frame search on every n-th pixel and row first, then full resolution around the hits "
+            "(at most the opening kernel; 1 = full resolution)");
   }
 
   void configure(const DetectStageOptions& options, const StageContext& ctx) override {
@@ -61,17 +76,31 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
     window_ = options.search_window;
     margin_ = options.window_margin_px;
     lost_after_ = options.lost_after_ticks;
+    // A blob that survives the opening holds a kernel x kernel square, so a grid no coarser than
+    // the kernel samples at least one of its pixels: the coarse search misses nothing the
+    // full-resolution search finds. Without an opening, every pixel is searched.
+    const int kernel = options.filter.kernel_size > 1 ? options.filter.kernel_size : 1;
+    coarse_step_ = std::min(options.coarse_step, kernel);
     configure_detector(options, ctx);
   }
 
   void process(StageIO& io) override {
-    const auto in = io.get(depth_);
+    auto in = io.get(depth_);
     auto out = derived_message<PoseMeasurement>(in);
-    if (!in || !in->valid || in->xyz.empty() || in->bgr.empty()) return io.emit(pose_, std::move(out));
+    const bool on_demand = in && in->regions && !in->depth.empty() && (in->xyz.empty() || in->bgr.empty());
+    if (!in || !in->valid || (!on_demand && (in->xyz.empty() || in->bgr.empty())))
+      return io.emit(pose_, std::move(out));
+    if (on_demand && !reads_regions()) {
+      auto whole = std::make_shared<DepthFrame>(*in);
+      whole->bgr = in->colour_image();
+      whole->xyz = in->xyz_image();
+      whole->regions.reset();
+      in = std::move(whole);
+    }
     prepare(*in);
     const std::uint64_t tick = io.tick();
     const MarkerDetection* d = nullptr;
-    const cv::Rect w = predicted_window(tick, in->bgr.size());
+    const cv::Rect w = predicted_window(tick, in->depth.empty() ? in->bgr.size() : in->depth.size());
     if (w.area() > 0) {
       d = &detect(*in, w);
       if (d->pose.valid) {
@@ -103,6 +132,11 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
   virtual void prepare(const DepthFrame& frame) {}
   // One search: the whole frame when `window` is empty.
   virtual const MarkerDetection& detect(const DepthFrame& frame, const cv::Rect& window) = 0;
+  // Whether detect() handles frames with on-demand colour and xyz (DepthFrame::regions); else
+  // such frames are made whole before prepare().
+  virtual bool reads_regions() const { return false; }
+  // The coarse grid of full-frame searches (coarse_step, at most the opening kernel).
+  int coarse_step() const { return coarse_step_; }
 
  private:
   // Box around the markers' pixel positions predicted for `tick`, widened by the margin; empty
@@ -153,6 +187,7 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
   bool window_ = true;
   int margin_ = 40;
   std::int64_t lost_after_ = 5;
+  int coarse_step_ = 1;
   std::optional<Track> last_, prev_;
   std::uint64_t window_hits_ = 0, window_misses_ = 0, full_frame_ = 0;
 };

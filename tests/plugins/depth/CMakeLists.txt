@@ -9,7 +9,7 @@ rgbdflow_add_test(rgbdflow_depth_algo_test
 
 # Stage-level tests: the stages made from the built plugin (no graph).
 if(TARGET rgbdflow-depth)
-  rgbdflow_add_test(rgbdflow_depth_stages_test SOURCES depth_stages_test.cpp LIBS rgbdflow_core rgbdflow_depth_algo)
+  rgbdflow_add_test(rgbdflow_depth_stages_test SOURCES depth_stages_test.cpp demand_driven_test.cpp LIBS rgbdflow_core rgbdflow_depth_algo)
   add_dependencies(rgbdflow_depth_stages_test rgbdflow-depth rgbdflow-markers)
 endif()
 
