@@ -1,8 +1,8 @@
 // The whole five-camera graph (graphs/five_kinect.json: every stage of the paper, the per-pixel
 // filter on every pixel) end to end, in one run of this program:
-//   (a) fast/preload:    capture.playback with preload on a recording of N ticks (no capture,
+//   (a) preloaded:       capture.playback with preload on a recording of N ticks (no capture,
 //                        disk or PNG decoding measured);
-//   (b) fast/simulator:  the simulator as source (what `rgbdflow run graphs/five_kinect.json` does);
+//   (b) simulator:       the simulator as source (what `rgbdflow run graphs/five_kinect.json` does);
 //   (c) baseline/preload: graphs/five_kinect_baseline.json on the same preloaded recording;
 //   (d) memory:          a long simulator run (10,000 ticks), RSS sampled at 1,000 and at the end.
 // Graphs run through load_graph + Executor with --set overrides swapping the source; plugins come
@@ -12,9 +12,12 @@
 //
 //   build-perf/bench/pipeline/rgbdflow_bench_pipeline [--ticks 200] [--repeat 3] [--long 10000]
 //                                                     [--recording DIR] [--threads T]
-// The preloaded graph runs at in_flight 4, 2 and 1 (five_kinect.json's), each set explicitly: with a source that
-// never waits (preload) a tick's latency is about in_flight / throughput, so in_flight sets the
-// p99 latency; the cameras of one tick still run in parallel at in_flight 1.
+// Each of (a) and (b) runs twice: as it is (demand-driven: registration, xyz and HSV only where
+// markers.detect searches) and "today", the graph as it was before (full-frame registration and
+// xyz, full-resolution full-frame searches; two --set overrides), with an "x today" column.
+// The preloaded graph runs at in_flight 1 (five_kinect.json's) and 2, each set explicitly: with a
+// source that never waits (preload) a tick's latency is about in_flight / throughput, so
+// in_flight sets the p99 latency; the cameras of one tick still run in parallel at in_flight 1.
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>
 #include <rgbdflow/registry.hpp>
@@ -170,13 +173,25 @@ int main(int argc, char** argv) {
     fs::path graph;
     std::vector<std::string> sets;
     std::size_t in_flight = 0;  // 0 would be the graph's (five_kinect.json: 1); every row sets it
+    int today = -1;             // the row of the same run as it was before demand-driven work
   };
+  // "today": the graph as it was before demand-driven work, kept as a variant through two
+  // parameters: depth.pipeline registers colour and back-projects every pixel (full_frame) and
+  // markers.detect searches the full frame at full resolution when it has no track
+  // (coarse_step 1). Results are the same (tests/plugins/depth/demand_driven_test.cpp).
+  auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  const std::vector<std::string> today = {"depth_${camera}.full_frame=true", "markers_${camera}.coarse_step=1"};
   const std::vector<Config> configs = {
-      {"fast, preloaded, in_flight 4", "pre/4", kGraphs / "five_kinect.json", playback, 4},
-      {"fast, preloaded, in_flight 2", "pre/2", kGraphs / "five_kinect.json", playback, 2},
-      {"fast, simulator, in_flight 4", "sim/4", kGraphs / "five_kinect.json", {}, 4},
-      {"fast, preloaded, in_flight 1", "pre/1", kGraphs / "five_kinect.json", playback, 1},
-      {"baseline, preloaded, in_fl. 4", "base/4", kGraphs / "five_kinect_baseline.json", playback, 4},
+      {"new, preloaded, in_flight 1", "pre/1", kGraphs / "five_kinect.json", playback, 1, 1},
+      {"today, preloaded, in_flight 1", "tpre/1", kGraphs / "five_kinect.json", with(playback, today), 1},
+      {"new, preloaded, in_flight 2", "pre/2", kGraphs / "five_kinect.json", playback, 2, 3},
+      {"today, preloaded, in_flight 2", "tpre/2", kGraphs / "five_kinect.json", with(playback, today), 2},
+      {"new, simulator, in_flight 1", "sim/1", kGraphs / "five_kinect.json", {}, 1, 5},
+      {"today, simulator, in_flight 1", "tsim/1", kGraphs / "five_kinect.json", today, 1},
+      {"baseline, preloaded, in_fl. 1", "base/1", kGraphs / "five_kinect_baseline.json", playback, 1},
   };
   const std::size_t base = configs.size() - 1;
   // One discarded warm-up run, so no measured run pays the process's one-off costs (first touch
@@ -198,8 +213,8 @@ int main(int argc, char** argv) {
   if (repeat > 0) {
     std::printf("\n%llu ticks per run, %d runs each, medians; %d cameras at 640x480\n",
                 static_cast<unsigned long long>(ticks), repeat, cameras);
-    std::printf("%-31s %12s %9s %9s %9s %10s %9s\n", "graph", "cam-frames/s", "ticks/s", "p50 ms", "p99 ms", "peak MiB",
-                "x base");
+    std::printf("%-31s %12s %9s %9s %9s %10s %9s %9s\n", "graph", "cam-frames/s", "ticks/s", "p50 ms", "p99 ms",
+                "peak MiB", "x base", "x today");
     std::vector<double> tps(configs.size());
     for (std::size_t c = 0; c < configs.size(); ++c) {
       std::vector<double> t, p50, p99, peak;
@@ -218,8 +233,10 @@ int main(int argc, char** argv) {
         p99.push_back(s.p99);
         peak.push_back(s.peak_mib);
       }
-      std::printf("%-31s %12.0f %9.1f %9.2f %9.2f %10.0f %9.2f\n", configs[c].name.c_str(), tps[c] * cameras, tps[c],
-                  median(p50), median(p99), median(peak), tps[c] / tps[base]);
+      const std::string vs_today =
+          configs[c].today >= 0 ? fmt::format("{:.2f}", tps[c] / tps[static_cast<std::size_t>(configs[c].today)]) : "-";
+      std::printf("%-31s %12.0f %9.1f %9.2f %9.2f %10.0f %9.2f %9s\n", configs[c].name.c_str(), tps[c] * cameras,
+                  tps[c], median(p50), median(p99), median(peak), tps[c] / tps[base], vs_today.c_str());
     }
     std::printf("\nmean ms per call by stage (median over runs):\n%-22s", "stage");
     for (const auto& c : configs) std::printf(" %9s", c.label.c_str());
