@@ -20,6 +20,9 @@ namespace {
 
 namespace sim = capture::sim;
 
+// depth.pipeline's output read by region readers only (markers.detect): on-demand colour and xyz.
+const std::vector<OutputUse> kOnDemand = {{true, true}};
+
 struct Projected {
   Eigen::Vector2d pixel;
   double minor_px = 0;  // apparent minor axis of the marker disc, px
@@ -65,8 +68,10 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
   const auto rig = make_rig(cams);
   std::vector<std::unique_ptr<StageRunner>> depth, detect;
   for (int c = 0; c < 5; ++c) {
-    depth.push_back(
-        std::make_unique<StageRunner>(vision_registry(), "depth.pipeline", nlohmann::json::object(), rig, c));
+    // As in graphs/five_kinect.json, where markers.detect is depth.pipeline's only consumer: the
+    // colour and xyz are computed on demand, per search window (docs/architecture.md).
+    depth.push_back(std::make_unique<StageRunner>(vision_registry(), "depth.pipeline", nlohmann::json::object(), rig, c,
+                                                  std::filesystem::path(), kOnDemand));
     detect.push_back(
         std::make_unique<StageRunner>(vision_registry(), "markers.detect", nlohmann::json::object(), rig, c));
   }
@@ -158,7 +163,7 @@ TEST(MarkersSim, NoMarkerReportedWithoutTheRobot) {
   const auto rig = make_rig(cams);
   std::vector<sim::SimFrame> frames;
   for (int c = 0; c < 5; ++c) {
-    StageRunner depth(vision_registry(), "depth.pipeline", nlohmann::json::object(), rig, c);
+    StageRunner depth(vision_registry(), "depth.pipeline", nlohmann::json::object(), rig, c, {}, kOnDemand);
     StageRunner detect(vision_registry(), "markers.detect", nlohmann::json::object(), rig, c);
     StageRunner blob(vision_registry(), "markers.detect", {{"single_blob", true}}, rig, c);
     for (std::uint64_t t = 0; t < 500; t += 25) {  // light on and off
