@@ -228,6 +228,7 @@ struct Executor::Impl {
       ctx.max_ticks = limit.value_or(0);
       ctx.realtime = options.realtime;
       ctx.stop = options.stop;
+      ctx.outputs = output_uses(graph, n->index);
       try {
         n->stage->configure(n->spec->params, ctx);
       } catch (const InputError& e) {
