@@ -140,6 +140,11 @@ std::int64_t now_ns() {
 // ---------------------------------------------------------------------------------------------
 // Executor
 
+// Which executor runs which stage, for run_statistics_of(). An executor registers its stages when
+// it has created them and unregisters them in its destructor, under the same mutex as the lookups.
+std::mutex g_live_mutex;
+std::unordered_map<const Stage*, std::function<RunResult()>> g_live_stages;
+
 struct Executor::Impl {
   struct Node {
     const GraphNode* spec = nullptr;
@@ -187,7 +192,13 @@ struct Executor::Impl {
   std::mutex completion_mutex;
   std::unordered_map<std::uint64_t, std::size_t> completion_count;
   LatencyHistogram tick_latency;
+  std::atomic<std::int64_t> run_start_ns{0};
   std::unique_ptr<TraceWriter> trace;
+
+  ~Impl() {
+    std::lock_guard lock(g_live_mutex);
+    for (auto& n : nodes) g_live_stages.erase(n->stage.get());
+  }
 
   Impl(const Graph& gr, const Registry& registry, const RunOptions& opt) : graph(gr), options(opt) {
     std::filesystem::create_directories(options.output_dir);
@@ -244,6 +255,8 @@ struct Executor::Impl {
       }
     }
     build_flow_graph();
+    std::lock_guard lock(g_live_mutex);  // last: a constructor that throws registers nothing
+    for (auto& n : nodes) g_live_stages[n->stage.get()] = [this] { return statistics(); };
   }
 
   void fail(const Node& n, std::uint64_t tick, const std::string& what) {
@@ -387,6 +400,7 @@ struct Executor::Impl {
   RunResult run() {
     RunResult r;
     const auto t0 = Clock::now();
+    run_start_ns = now_ns();
     std::atomic<bool> finished{false};
     std::mutex m;
     std::condition_variable cv;
@@ -416,9 +430,22 @@ struct Executor::Impl {
       }
     }
     trace.reset();
+    RunResult s = statistics();
+    s.seconds = r.seconds;
+    return s;
+  }
+
+  // The statistics so far (also while the run goes on: every counter is atomic).
+  RunResult statistics() {
+    RunResult r;
+    const std::int64_t t0 = run_start_ns.load();
+    r.seconds = t0 ? static_cast<double>(now_ns() - t0) * 1e-9 : 0.0;
     r.ticks = completed.load();
-    r.failed = !error.empty();
-    r.error = error;
+    {
+      std::lock_guard lock(error_mutex);
+      r.error = error;
+    }
+    r.failed = !r.error.empty();
     r.stopped = options.stop && options.stop->load();
     r.tick_p50_ms = tick_latency.quantile_ms(0.5);
     r.tick_p99_ms = tick_latency.quantile_ms(0.99);
@@ -438,6 +465,13 @@ struct Executor::Impl {
     return r;
   }
 };
+
+std::optional<json> run_statistics_of(const Stage& stage) {
+  std::lock_guard lock(g_live_mutex);
+  auto it = g_live_stages.find(&stage);
+  if (it == g_live_stages.end()) return std::nullopt;
+  return it->second().to_json();
+}
 
 Executor::Executor(const Graph& graph, const Registry& registry, const RunOptions& options)
     : impl_(std::make_unique<Impl>(graph, registry, options)) {}

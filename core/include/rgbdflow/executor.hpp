@@ -80,6 +80,13 @@ class RGBDFLOW_API Executor {
   std::unique_ptr<Impl> impl_;
 };
 
+// The statistics so far of the run that executes `stage` (a stage created by a live Executor), in
+// the format of OUT/stats.json (RunResult::to_json: ticks, seconds, per node count, drops,
+// skipped, p50/p99 latency); nullopt when no Executor holds that stage (the test harness, or after
+// the Executor is destroyed). Thread-safe: a stage's own thread (a live view) may call it while
+// the run goes on.
+RGBDFLOW_API std::optional<nlohmann::json> run_statistics_of(const Stage& stage);
+
 // Log-binned latency histogram: constant memory, thread-safe, about 6% resolution.
 class RGBDFLOW_API LatencyHistogram {
  public:
