@@ -13,6 +13,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,19 @@ int guarded(const std::function<int()>& body);
 // finish and every stage flushes its files), with a progress line when stderr is a terminal and
 // `progress` is set. `stop_signal` gets the signal that stopped the run (0: none).
 RunResult run_graph(const Graph& graph, const Registry& registry, RunOptions opt, bool progress, int& stop_signal);
+
+// rgbdflow run --view [ADDR:PORT] (view_wiring.cpp). parse_view_address reads ADDR:PORT, [V6]:PORT,
+// ADDR or PORT (InputError naming --view otherwise); unset parts keep view.server's defaults.
+struct ViewAddress {
+  std::optional<std::string> address;
+  std::optional<int> port;
+};
+ViewAddress parse_view_address(const std::string& text);
+// Adds a view.server node to the document, wired to the graph's fused estimate (the one an
+// eval.trajectory reads), ground truth, and per camera the track feeding the fusion, the markers
+// feeding that track and the depth feeding those markers. InputError when the graph already has
+// a view.server node, when the stage is not installed, or when nothing can be shown.
+void add_view_node(GraphDocument& doc, const Registry& registry, const ViewAddress& where);
 
 void register_graph_commands(CLI::App& app, GlobalOptions& g);         // run, validate, plugins, dot
 void register_tool_commands(CLI::App& app, GlobalOptions& g);          // filter-replay, calibrate-depth, ...

@@ -92,11 +92,16 @@ struct RunArgs {
   bool realtime = false;
   std::size_t in_flight = 0;
   bool quiet = false;
+  bool view = false;
+  std::string view_address;
 };
 
 int run_command(const GlobalOptions& g, const RunArgs& a) {
   auto registry = make_registry(g);
-  Graph graph = load_graph(a.graph, a.sets, *registry);
+  GraphDocument doc = load_graph_document(a.graph);
+  add_overrides(doc, a.sets);
+  if (a.view) add_view_node(doc, *registry, parse_view_address(a.view_address));
+  Graph graph = build_graph(std::move(doc), *registry);
   RunOptions opt;
   opt.max_ticks = a.frames;
   opt.output_dir = a.out;
@@ -181,7 +186,16 @@ void register_graph_commands(CLI::App& app, GlobalOptions& g) {
   run->add_option("--in-flight", ra->in_flight, "Ticks in the graph at once (default: the graph's in_flight)");
   run->add_flag("--realtime", ra->realtime, "Sources keep their frame rate instead of running as fast as possible");
   run->add_flag("-q,--quiet", ra->quiet, "No progress line and no statistics table");
-  run->callback([&g, ra] { g.exit_code = guarded([&] { return run_command(g, *ra); }); });
+  auto* view = run->add_option("--view", ra->view_address,
+                               "Watch the run live: serve a web page and the Foxglove WebSocket protocol on ADDR:PORT "
+                               "(default 127.0.0.1:8765; PORT 0 picks a free one; the URL is printed). "
+                               "See docs/live-view.md")
+                   ->expected(0, 1)
+                   ->type_name("[ADDR:PORT]");
+  run->callback([&g, ra, view] {
+    ra->view = view->count() > 0;
+    g.exit_code = guarded([&] { return run_command(g, *ra); });
+  });
 
   // validate ----------------------------------------------------------------------------------
   auto va = std::make_shared<RunArgs>();
