@@ -116,7 +116,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   bool due(std::uint32_t channel, FoxgloveServer::Clock::time_point now) const {
-    if (!subscription_of(channel)) return false;
+    if (!subscription_of(channel) || closing_) return false;
+    // A client that is not keeping up (a quarter of its queue is waiting) gets no rate-limited
+    // frames until it has caught up: they would only be dropped, after costing their encoding.
+    if (queued_bytes_ > server_.options.client_queue_bytes / 4) return false;
     auto it = last_sent_.find(channel);
     return it == last_sent_.end() || now - it->second >= interval();
   }

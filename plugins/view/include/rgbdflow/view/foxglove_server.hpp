@@ -16,8 +16,9 @@
 // an unknown channel, a reused subscription id or an unknown op gets a status error and the
 // connection stays. More than max_clients connections: HTTP 503.
 // Never blocking the producer: each client has a bounded queue (bytes); when it is full, the
-// oldest data frames are dropped (counted), never the control messages; a client whose write has
-// not completed for stall_timeout_s is disconnected.
+// oldest data frames are dropped (counted), never the control messages; a client with more than a
+// quarter of its queue waiting is not due rate-limited frames (images) until it catches up; a
+// client whose write has not completed for stall_timeout_s is disconnected.
 //
 // Threading: every member except the constructor, start(), stop(), port() and post() must be
 // called on the server's own thread (from a periodic handler or a post()ed function).
