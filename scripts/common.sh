@@ -17,7 +17,13 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libfreenect-dev libfreenect-bin gnuplot-nox
   cyclonedds-dev cyclonedds-tools libceres-dev
+  chromium  # the live view's browser test (tests/view), headless
 )
+# The live view's tests run on Node.js (tests/view, their npm packages from tests/view/package-lock.json):
+# Debian's nodejs and npm, unless a node is already on PATH (then that one is used, not replaced).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(nodejs npm)
+fi
 
 log() { printf '\033[1m[rgbdflow]\033[0m %s\n' "$*" >&2; }
 
