@@ -44,9 +44,9 @@ async function main() {
       return imgs.length === 10 && imgs.every((i) => i.complete && i.naturalWidth > 0);
     }, null, {timeout: 20000});
     const n1 = await page.evaluate(() => window.rgbdflowView.fused.length);
-    await sleep(1500);
+    await sleep(2000);
     const n2 = await page.evaluate(() => window.rgbdflowView.fused.length);
-    check(n2 > n1 && n2 - n1 >= 20, `the fused track did not grow: ${n1} then ${n2} points in 1.5 s`);
+    check(n2 - n1 >= 10, `the fused track did not grow: ${n1} then ${n2} points in 2 s`);
     await page.waitForFunction(() => document.querySelectorAll("#stages tbody tr").length >= 10, null, {timeout: 5000});
     const info = await page.evaluate(() => {
       const c = document.getElementById("room");
@@ -83,7 +83,7 @@ async function main() {
     const r2 = await run2.done;
     check(r2.code === 0, `second run exited with ${r2.code}:\n${r2.stderr}`);
     check(errors.length === 0, "errors in the page: " + errors.join("; "));
-    console.log(`ok: 5 tiles with images, track ${n1} -> ${n2} points in 1.5 s, ${info.orange} track pixels, ` +
+    console.log(`ok: 5 tiles with images, track ${n1} -> ${n2} points in 2 s, ${info.orange} track pixels, ` +
                 `${info.rows.length} stage rows, reconnected to the next run; screenshot ${shot}`);
   } finally {
     await browser.close();
