@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # CTest fixture of the live-view tests: the npm packages of tests/view/package-lock.json
-# (@foxglove/ws-protocol, ws, playwright-core) in tests/view/node_modules, installed with `npm ci`
+# (@foxglove/ws-protocol, ws, playwright-core) in node_modules beside it, installed with `npm ci`
 # unless that lock is already installed (then it takes well under a second).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"

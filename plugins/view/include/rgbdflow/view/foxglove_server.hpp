@@ -2,7 +2,7 @@
 // own that serves a few static files and speaks the Foxglove WebSocket protocol v1 (subprotocol
 // foxglove.websocket.v1; docs/live-view.md).
 //
-// Protocol (foxglove/ws-protocol docs/spec.md):
+// Protocol (the specification in the foxglove/ws-protocol repository):
 //   - a WebSocket upgrade must offer the subprotocol foxglove.websocket.v1 (else HTTP 400);
 //   - on connection the server sends serverInfo (capabilities "parameters") and one advertise
 //     with every channel (JSON encoding, JSON Schema schemas);
