@@ -1,0 +1,163 @@
+// The live view's cost to the main job (docs/live-view.md "Cost"): graphs/five_kinect.json on the
+// simulator (its own in_flight, 1), without the view and with a view.server node wired as
+// `rgbdflow run --view` wires it and one Foxglove client connected (subscribed to every channel:
+// poses, rig, statistics and the ten camera images at the default 5 per second; it reads
+// everything). The two alternate in one process, --repeat times each, after a warm-up run; the
+// table gives ticks/s (median), the ratio with/without and the load average. The machine may be
+// shared: the load average is printed with every run.
+//
+//   build/bench/pipeline/rgbdflow_bench_view [--ticks 300] [--repeat 5] [--image-fps 5]
+#include <rgbdflow/executor.hpp>
+#include <rgbdflow/graph.hpp>
+#include <rgbdflow/registry.hpp>
+#include <rgbdflow/view/reading_client.hpp>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <opencv2/core.hpp>
+
+#include <unistd.h>
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace rgbdflow;
+
+namespace {
+
+std::string loadavg() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+struct Sample {
+  double ticks_per_s = 0;
+  std::uint64_t messages = 0, bytes = 0;
+};
+
+// The view node as `rgbdflow run --view` adds it to five_kinect.json (apps/rgbdflow/view_wiring.cpp).
+void add_view(GraphDocument& doc, const Rig& rig) {
+  NodeSpec n;
+  n.id = "view";
+  n.stage = "view.server";
+  n.params = {{"port", 0}, {"url_file", "url.txt"}};
+  n.origin = n.stage_origin = {"view_bench", "/nodes/view"};
+  doc.nodes.push_back(n);
+  auto edge = [&](const std::string& from, const std::string& to) {
+    EdgeSpec e;
+    e.from = from;
+    e.to = to;
+    e.origin = {"view_bench", "/edges"};
+    doc.edges.push_back(e);
+  };
+  edge("fusion.fused", "view.fused");
+  edge("sim.truth", "view.truth");
+  for (const CameraSpec& c : rig.cameras) {
+    edge("rf_" + c.id + ".estimate", "view.estimates[" + c.id + "]");
+    edge("markers_" + c.id + ".pose", "view.poses[" + c.id + "]");
+    edge("depth_" + c.id + ".depth", "view.depth[" + c.id + "]");
+  }
+}
+
+Sample run(const Registry& reg, bool view, std::uint64_t ticks, const fs::path& out, double image_fps) {
+  const fs::path graph = fs::path(RGBDFLOW_SOURCE_DIR) / "graphs/five_kinect.json";
+  GraphDocument doc = load_graph_document(graph);
+  add_overrides(doc, {"trajectory.plots=false"});
+  if (view) add_view(doc, load_rig(fs::path(RGBDFLOW_SOURCE_DIR) / "graphs/rigs/lab5.json"));
+  const Graph g = build_graph(std::move(doc), reg);
+  RunOptions o;
+  o.max_ticks = ticks;
+  o.output_dir = out;
+  Executor ex(g, reg, o);  // the view's server listens from here
+  std::unique_ptr<view::ReadingClient> client;
+  if (view) {
+    std::ifstream f(out / "url.txt");
+    std::string url;
+    f >> url;  // http://127.0.0.1:PORT/
+    const auto port = static_cast<unsigned short>(std::stoi(url.substr(url.rfind(':') + 1)));
+    client = std::make_unique<view::ReadingClient>("127.0.0.1", port, image_fps);
+    // Subscribed before the run starts.
+    for (int i = 0; i < 200 && client->channels() == 0; ++i) usleep(10000);
+    if (client->channels() == 0) throw std::runtime_error("the client did not subscribe");
+  }
+  const RunResult r = ex.run();
+  if (r.failed) throw std::runtime_error(r.error);
+  Sample s;
+  s.ticks_per_s = r.seconds > 0 ? static_cast<double>(r.ticks) / r.seconds : 0;
+  if (client) {
+    s.messages = client->binary_messages();
+    s.bytes = client->bytes();
+  }
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::uint64_t ticks = 300;
+  int repeat = 5;
+  double image_fps = 5.0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--ticks")
+      ticks = std::stoull(v);
+    else if (a == "--repeat")
+      repeat = std::stoi(v);
+    else if (a == "--image-fps")
+      image_fps = std::stod(v);
+    else {
+      std::fprintf(stderr, "usage: %s [--ticks N] [--repeat R] [--image-fps F]\n", argv[0]);
+      return 2;
+    }
+  }
+  spdlog::set_level(spdlog::level::err);
+  cv::setNumThreads(1);  // as in the CLI: the graph's parallelism is the cameras'
+  std::printf("load average at start: %s (other processes share these cores)\n", loadavg().c_str());
+  Registry reg;
+  reg.load_directory(RGBDFLOW_PLUGIN_BUILD_DIR);
+  const fs::path work = fs::temp_directory_path() / fmt::format("rgbdflow_bench_view_{}", getpid());
+  fs::create_directories(work);
+  run(reg, true, std::min<std::uint64_t>(ticks, 60), work / "warmup", image_fps);
+  std::vector<double> without, with;
+  std::uint64_t messages = 0, bytes = 0;
+  for (int r = 0; r < repeat; ++r) {
+    for (const bool v : {false, true}) {
+      const Sample s = run(reg, v, ticks, work / (v ? "with" : "without"), image_fps);
+      (v ? with : without).push_back(s.ticks_per_s);
+      if (v) {
+        messages += s.messages;
+        bytes += s.bytes;
+      }
+      std::printf("  rep %d %-28s %7.1f ticks/s%s (load %s)\n", r + 1,
+                  v ? "view + 1 client:" : "without the view:", s.ticks_per_s,
+                  v ? fmt::format(", the client read {} messages, {:.1f} MB", s.messages, s.bytes / 1e6).c_str() : "",
+                  loadavg().c_str());
+      std::fflush(stdout);
+    }
+  }
+  const double a = median(without), b = median(with);
+  std::printf("\ngraphs/five_kinect.json, simulator, %llu ticks per run, %d runs each (median):\n",
+              static_cast<unsigned long long>(ticks), repeat);
+  std::printf("  without the view          %7.1f ticks/s\n", a);
+  std::printf("  view + 1 client (all channels, images at %.0f/s)  %7.1f ticks/s\n", image_fps, b);
+  std::printf("  ratio                     %7.3f (%s 0.95)\n", a > 0 ? b / a : 0.0,
+              a > 0 && b / a >= 0.95 ? ">=" : "<");
+  std::printf("  the client read %.1f messages and %.2f MB per run\n", static_cast<double>(messages) / repeat,
+              static_cast<double>(bytes) / repeat / 1e6);
+  std::printf("load average at the end: %s\n", loadavg().c_str());
+  std::error_code ec;
+  fs::remove_all(work, ec);
+  return 0;
+}
