@@ -12,7 +12,8 @@ if(TARGET rgbdflow-view AND RGBDFLOW_NODE AND RGBDFLOW_NPM)
     add_test(NAME view.${t}
       COMMAND "${RGBDFLOW_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.js" --cli "$<TARGET_FILE:rgbdflow>"
               --source "${PROJECT_SOURCE_DIR}" --out "${CMAKE_CURRENT_BINARY_DIR}/${t}")
-    set_tests_properties(view.${t} PROPERTIES FIXTURES_REQUIRED view_npm TIMEOUT 180 RUN_SERIAL TRUE)
+    set_tests_properties(view.${t} PROPERTIES FIXTURES_REQUIRED view_npm TIMEOUT 180 RUN_SERIAL TRUE
+                                              SKIP_RETURN_CODE 77)
   endforeach()
   # The browser test's screenshot is a test artifact: build/tests/view/browser/live-view.png.
 else()

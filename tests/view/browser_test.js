@@ -13,7 +13,8 @@ const {check, fail, startRun, freePort, sleep, parseArgs} = require("./helpers")
 function findChromium() {
   for (const p of [process.env.CHROMIUM, "/usr/bin/chromium", "/usr/bin/chromium-browser"])
     if (p && fs.existsSync(p)) return p;
-  fail("no chromium (apt-get install chromium; scripts/common.sh installs it)");
+  console.error("SKIP: no chromium (apt-get install chromium; scripts/common.sh installs it)");
+  process.exit(77);
 }
 
 async function main() {

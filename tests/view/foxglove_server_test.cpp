@@ -35,6 +35,7 @@ bool eventually(F f, std::chrono::milliseconds limit = 5000ms) {
 ServerOptions loopback() {
   ServerOptions o;
   o.port = 0;
+  o.low_priority = false;  // a shared, busy machine must not starve the server under test
   o.files["/"] = {"text/html", "<p>hi</p>"};
   return o;
 }

@@ -71,7 +71,7 @@ TumSequence::TumSequence(const fs::path& folder, double max_dt) {
       std::ptrdiff_t best = -1;
       double best_dt = max_dt;
       // The candidates by index: it - 1 before begin() (an empty or later rgb list) would be
-      // undefined behaviour (found by tests/fuzz/fuzz_tum).
+      // undefined behaviour (found by tests/fuzz/fuzz_tum.cpp).
       const std::ptrdiff_t at = it - rgb.begin();
       for (const std::ptrdiff_t c : {at - 1, at}) {
         if (c < 0 || c >= static_cast<std::ptrdiff_t>(rgb.size())) continue;

@@ -32,6 +32,7 @@
 //   also when camera_ticks = "measured" leaves them out of rms_overall).
 //   Quantities without ticks are null in the JSON and "-" in the table.
 // Example: {"id": "accuracy", "stage": "eval.accuracy", "params": {"label": "rf"}}
+#include <rgbdflow/chi_square.hpp>
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
@@ -49,8 +50,6 @@
 
 namespace rgbdflow::eval {
 namespace {
-
-constexpr double kChi2Dof3P95 = 7.814727903251178;
 
 struct SquaredErrors {
   double sum_sq = 0.0;

@@ -1,6 +1,8 @@
 // Grid-search tuning of the tracking filters; the procedure is described in tuning.hpp.
 #include "tuning.hpp"
 
+#include <rgbdflow/chi_square.hpp>
+
 #include <Eigen/Cholesky>
 
 #include <algorithm>
@@ -50,7 +52,6 @@ double consistent_covariance_scale(const TrackFilterConfig& config, std::span<co
   // The 95th percentile (nearest rank) onto the 95% bound of chi-square with 3 dof.
   const auto q = nees.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.95 * static_cast<double>(nees.size())) - 1);
   std::nth_element(nees.begin(), q, nees.end());
-  constexpr double kChi2Dof3P95 = 7.814727903251178;
   return std::max(*q / kChi2Dof3P95, 1e-6);
 }
 

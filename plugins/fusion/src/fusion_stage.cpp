@@ -73,8 +73,10 @@ void FusionStage::process(StageIO& io) {
     measured = measured || e->measured;
   }
   ci_.fuse(inputs_, out_);
+  // Measurement errors are independent between cameras; prediction errors are not (every camera's
+  // track extrapolates the same motion), so a tick without a measurement reports CI's bound.
   const Eigen::MatrixXd& fused_P =
-      covariance_ == FusedCovariance::kIndependent ? out_.covariance_independent : out_.covariance;
+      covariance_ == FusedCovariance::kIndependent && measured ? out_.covariance_independent : out_.covariance;
   f->weights.assign(n, 0.0);
   if (out_.has_estimate && !started_) {  // the first estimate starts the coasting clock
     started_ = true;

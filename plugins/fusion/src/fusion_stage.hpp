@@ -7,8 +7,9 @@
 //   K_c -> R_c K_c R_c^T, Z_c = estimate.distance, with (R_c, T_c) = rig camera_to_world
 //   (the calibrated extrinsics); cameras without a valid estimate (or unconnected) get weight 0.
 // Output (world frame): the fused position and covariance (param covariance: "independent", the
-// covariance of the fused position with the cameras' errors independent, or "intersection", the
-// rule's P), FusedEstimate.weights one per rig
+// covariance of the fused position with the cameras' errors independent on ticks where a camera
+// measured, and the rule's P on ticks of prediction only, whose errors the cameras share; or
+// "intersection", the rule's P always), FusedEstimate.weights one per rig
 // camera (CI rules: sum 1 over the cameras used; naive: 1 for each camera used;
 // nearest_camera: 1 for the chosen one), cameras_used, the orientation of the camera with the
 // largest weight (first on ties) moved into the world (R_c * rotation, as a quaternion), the

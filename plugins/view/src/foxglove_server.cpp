@@ -13,6 +13,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 #include <array>
+#include <cstdio>
 #include <deque>
 #include <limits>
 #include <stdexcept>
@@ -617,7 +618,22 @@ void FoxgloveServer::start() {
 #ifdef __linux__
     if (m.options.low_priority) setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
 #endif
-    m.ioc.run();
+    // A handler that throws (an encoder's exception, memory) must not take the run down with
+    // it: the error is logged and the server serves on; after many it stops serving.
+    for (int errors = 0;;) {
+      try {
+        m.ioc.run();
+        break;
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "view: server error: %s\n", e.what());
+      } catch (...) {
+        std::fprintf(stderr, "view: server error (unknown exception)\n");
+      }
+      if (++errors >= 100) {
+        std::fprintf(stderr, "view: too many server errors; the view stops, the run goes on\n");
+        break;
+      }
+    }
     m.stopped = true;
   });
 }

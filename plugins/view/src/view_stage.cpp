@@ -156,6 +156,7 @@ class ViewStage final : public StageOf<ViewOptions> {
   void configure(const ViewOptions& o, const StageContext& ctx) override {
     o_ = o;
     node_ = ctx.node_id;
+    stop_ = ctx.stop;
     rig_ = ctx.rig;
     const std::size_t n = rig_->cameras.size();
     want_ = std::make_unique<std::atomic<bool>[]>(n);
@@ -222,12 +223,18 @@ class ViewStage final : public StageOf<ViewOptions> {
     if (!server_) return;
     if (o_.linger_s > 0) {
       std::fprintf(stderr, "view: the run has ended; serving %s for %.0f s more\n", url_.c_str(), o_.linger_s);
-      std::this_thread::sleep_for(std::chrono::duration<double>(o_.linger_s));
+      // Ends early on a stop request (Ctrl-C, SIGTERM), like every wait of a stage.
+      const auto due =
+          std::chrono::steady_clock::now() +
+          std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(o_.linger_s));
+      while (!(stop_ && stop_->load()) && std::chrono::steady_clock::now() < due)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     shutdown("run finished");
   }
 
  private:
+  const std::atomic<bool>* stop_ = nullptr;  // the run's stop request (StageContext::stop)
   void shutdown(const std::string& reason) {
     if (!server_) return;
     server_->stop(reason);  // joins the server thread: no statistics call after this

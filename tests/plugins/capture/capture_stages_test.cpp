@@ -273,7 +273,7 @@ std::vector<TumLine> read_list(const fs::path& p) {
 // The excerpt data/tum_fr1_xyz holds 10 associated frames (its README.md, depth.txt).
 // rgb.txt and depth.txt matched by stamp at the edges of the lists: an empty rgb list, a depth
 // frame before the first rgb frame (the nearest-stamp search looks at the element before the
-// first one; found by tests/fuzz/fuzz_tum as undefined behaviour), one after the last.
+// first one; found by tests/fuzz/fuzz_tum.cpp as undefined behaviour), one after the last.
 TEST_F(CaptureStages, TumListsMatchAtTheEdgesOfTheRgbList) {
   const fs::path seq = dir_.path() / "lists";
   fs::create_directories(seq);

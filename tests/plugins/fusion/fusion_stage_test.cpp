@@ -94,6 +94,40 @@ TEST(FusionCiStage, PkzWeightsByHand) {
   }
 }
 
+TEST(FusionCiStage, PredictionOnlyTicksReportTheIntersectionBound) {
+  // Coasting tracks extrapolate the same motion, so their errors are shared: CI's own P.
+  StageRunner r(plugin_registry(kLib), "fusion.ci", {{"max_sigma_m", 10.0}}, rig3());
+  StageRunner ri(plugin_registry(kLib), "fusion.ci", {{"covariance", "intersection"}, {"max_sigma_m", 10.0}}, rig3());
+  auto coasting = two_estimates(1, 2, nullptr);
+  for (auto& m : coasting[0])
+    std::const_pointer_cast<TrackEstimate>(std::static_pointer_cast<const TrackEstimate>(m))->measured = false;
+  r.tick(0, two_estimates(1, 2, nullptr));  // measured first: the track starts
+  ri.tick(0, two_estimates(1, 2, nullptr));
+  const auto f = fused(r.tick(1, coasting)), fi = fused(ri.tick(1, coasting));
+  ASSERT_EQ(f->status, TrackStatus::kCoasting);
+  EXPECT_TRUE(f->P.isApprox(fi->P, 1e-12));
+  // On a measured tick the two differ: the independent one is smaller.
+  const auto m = fused(r.tick(2, two_estimates(1, 2, nullptr))), mi = fused(ri.tick(2, two_estimates(1, 2, nullptr)));
+  EXPECT_LT(m->P.trace(), mi->P.trace());
+}
+
+TEST(FusionCiStage, TheRigsExtrinsicUncertaintyWidensEachCamera) {
+  // One camera at the origin, known to 1 cm per axis and 1 degree per axis; a point 2 m ahead
+  // along z: translation adds 1e-4 on every axis, rotation (2 m lever arm) 4 r^2 on x and y.
+  const auto rig =
+      make_rig(R"({"name": "t", "cameras": [)" + camera_json("k0", "[[1,0,0],[0,1,0],[0,0,1]]", "[0,0,0]") + "]}");
+  nlohmann::json doc = rig->raw;
+  doc["cameras"][0]["camera_to_world_uncertainty"] = {{"sigma_rotation_deg", 1.0}, {"sigma_translation_m", 0.01}};
+  const auto uncertain = std::make_shared<const Rig>(parse_rig(doc, "t.json"));
+  StageRunner r(plugin_registry(kLib), "fusion.ci", nlohmann::json::object(), uncertain);
+  const auto f = fused(r.tick(0, {{estimate({0, 0, 2}, {1e-6, 1e-6, 1e-6}, 2.0)}}));
+  ASSERT_TRUE(f->valid);
+  const double rad = M_PI / 180.0;
+  EXPECT_NEAR(f->P(0, 0), 1e-6 + 1e-4 + 4 * rad * rad, 1e-12);
+  EXPECT_NEAR(f->P(1, 1), 1e-6 + 1e-4 + 4 * rad * rad, 1e-12);
+  EXPECT_NEAR(f->P(2, 2), 1e-6 + 1e-4, 1e-12);
+}
+
 TEST(FusionNaiveStage, SumsInformation) {
   StageRunner r(plugin_registry(kLib), "fusion.naive", nlohmann::json::object(), rig3());
   auto f = fused(r.tick(0, two_estimates(1, 2, nullptr)));

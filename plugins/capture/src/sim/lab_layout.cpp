@@ -28,6 +28,17 @@ nlohmann::json transform_json(const RigidTransform& t) {
   return {{"R", matrix_json(t.R)}, {"T", {t.T.x(), t.T.y(), t.T.z()}}};
 }
 
+// camera_to_world_uncertainty: the sigmas when the axes are independent and alike (rotation and
+// translation each), else the 6 x 6 covariance.
+nlohmann::json uncertainty_json(const Eigen::Matrix<double, 6, 6>& c) {
+  const Eigen::Matrix<double, 6, 6> off = c - Eigen::Matrix<double, 6, 6>(c.diagonal().asDiagonal());
+  if (off.isZero(0.0) && c(0, 0) == c(1, 1) && c(1, 1) == c(2, 2) && c(3, 3) == c(4, 4) && c(4, 4) == c(5, 5))
+    return {{"sigma_rotation_deg", std::sqrt(c(0, 0)) / kDeg}, {"sigma_translation_m", std::sqrt(c(3, 3))}};
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 6; ++r) rows.push_back({c(r, 0), c(r, 1), c(r, 2), c(r, 3), c(r, 4), c(r, 5)});
+  return {{"covariance", rows}};
+}
+
 nlohmann::json distortion_json(const Distortion& d) {
   return {{"k1", d.k1}, {"k2", d.k2}, {"p1", d.p1}, {"p2", d.p2}, {"k3", d.k3}};
 }
@@ -86,6 +97,11 @@ std::vector<CameraSpec> default_lab_cameras(const LabLayoutOptions& options) {
         Eigen::AngleAxisd(options.calibration_error_deg * kDeg, random_direction(rng)).toRotationMatrix();
     c.camera_to_world.R = c.sim.true_camera_to_world.R * dR;
     c.camera_to_world.T = c.sim.true_camera_to_world.T + options.calibration_error_m * random_direction(rng);
+    // What the rig states of that error: a fixed size in a uniformly random direction has, per
+    // axis, a standard deviation of size / sqrt(3).
+    const double sr = options.calibration_error_deg * kDeg / std::sqrt(3.0);
+    const double st = options.calibration_error_m / std::sqrt(3.0);
+    c.camera_to_world_covariance.diagonal() << sr * sr, sr * sr, sr * sr, st * st, st * st, st * st;
     const double rms = bias_rms(c.sim);
     c.correction.residual_covariance = Eigen::Vector3d(1e-4, 1e-4, rms * rms).asDiagonal();
     cams.push_back(std::move(c));
@@ -117,6 +133,8 @@ nlohmann::json rig_json(const std::vector<CameraSpec>& cameras, const std::strin
           {"colour_noise", c.sim.colour_noise},
           {"seed_offset", c.sim.seed_offset}}},
     });
+    if (!c.camera_to_world_covariance.isZero(0.0))
+      cams.back()["camera_to_world_uncertainty"] = uncertainty_json(c.camera_to_world_covariance);
     nlohmann::json& sim = cams.back()["simulation"];
     if (c.sim.ir_distortion) sim["ir_distortion"] = distortion_json(*c.sim.ir_distortion);
     if (c.sim.rgb_distortion) sim["rgb_distortion"] = distortion_json(*c.sim.rgb_distortion);
