@@ -281,6 +281,14 @@ class StageSpec {
   StageSpec& per_camera_input(PerCameraInput<T>& port, std::string name, std::string description = {}) {
     return add_input(port, {std::move(name), T::kTypeName, std::move(description), PortMultiplicity::kPerCamera, true});
   }
+  // A per-camera input that reads only regions (or asks for the whole image itself, on demand):
+  // as region_input, one message per camera.
+  template <typename T>
+  StageSpec& per_camera_region_input(PerCameraInput<T>& port, std::string name, std::string description = {}) {
+    PortSpec p{std::move(name), T::kTypeName, std::move(description), PortMultiplicity::kPerCamera, true};
+    p.reads_regions = true;
+    return add_input(port, std::move(p));
+  }
   StageSpec& any_input(AnyInput& port, std::string name, std::string description = {}) {
     return add_input(port, {std::move(name), kAnyType, std::move(description)});
   }

@@ -127,7 +127,9 @@ class ViewStage final : public StageOf<ViewOptions> {
     s.optional_input(truth_, "truth", "ground truth (else the one the fused estimate carries)");
     s.per_camera_input(estimates_, "estimates", "each camera's filtered track");
     s.per_camera_input(poses_, "poses", "each camera's marker measurement (drawn on its image)");
-    s.per_camera_input(depth_, "depth", "each camera's depth and registered colour (its image tiles)");
+    // Read on demand: the colour is made whole on the server thread, only for the images due, so
+    // the depth stages keep their region-only work (DepthFrame::regions).
+    s.per_camera_region_input(depth_, "depth", "each camera's depth and registered colour (its image tiles)");
     s.param("address", &O::address).describe("IP address to listen on (127.0.0.1: this machine only)");
     s.param("port", &O::port)
         .minimum(0)
@@ -493,8 +495,9 @@ class ViewStage final : public StageOf<ViewOptions> {
     };
     if (server_->due(ch_image_[c], now)) {
       cv::Mat img;
-      if (d.valid && !d.bgr.empty()) {
-        cv::resize(d.bgr, img, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      const cv::Mat bgr = d.valid ? d.colour_image() : cv::Mat();  // whole, from the regions if need be
+      if (!bgr.empty()) {
+        cv::resize(bgr, img, cv::Size(w, h), 0, 0, cv::INTER_AREA);
         if (pose) {
           std::vector<cv::Point> pts;
           for (std::size_t i = 0; i < pose->markers.size(); ++i) {
