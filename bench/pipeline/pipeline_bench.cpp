@@ -18,6 +18,8 @@
 // The preloaded graph runs at in_flight 1 (five_kinect.json's) and 2, each set explicitly: with a
 // source that never waits (preload) a tick's latency is about in_flight / throughput, so
 // in_flight sets the p99 latency; the cameras of one tick still run in parallel at in_flight 1.
+#include "bench_util.hpp"
+
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>
 #include <rgbdflow/registry.hpp>
@@ -111,17 +113,8 @@ Sample run_graph(const Registry& reg, const fs::path& graph, const std::vector<s
   return s;
 }
 
-std::string loadavg() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
+using rgbdflow::bench::loadavg;
+using rgbdflow::bench::median;
 
 }  // namespace
 

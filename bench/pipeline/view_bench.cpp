@@ -7,6 +7,8 @@
 // shared: the load average is printed with every run.
 //
 //   build/bench/pipeline/rgbdflow_bench_view [--ticks 300] [--repeat 5] [--image-fps 5]
+#include "bench_util.hpp"
+
 #include <rgbdflow/executor.hpp>
 #include <rgbdflow/graph.hpp>
 #include <rgbdflow/registry.hpp>
@@ -30,17 +32,8 @@ using namespace rgbdflow;
 
 namespace {
 
-std::string loadavg() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
+using rgbdflow::bench::loadavg;
+using rgbdflow::bench::median;
 
 struct Sample {
   double ticks_per_s = 0;

@@ -13,12 +13,6 @@
 
 namespace {
 
-const char* kRig =
-    R"({"cameras": [{"id": "k0", "ir": {"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24},
-  "camera_to_world": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "T": [0, 0, 2]}},
-  {"id": "k1", "ir": {"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24},
-  "camera_to_world": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "T": [1, 0, 2]}}]})";
-
 const rgbdflow::Registry& registry() {
   static rgbdflow::Registry r;
   static const bool added = (rgbdflow::testing::add_test_stages(r), true);
@@ -31,7 +25,7 @@ const rgbdflow::Registry& registry() {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace rgbdflow;
   const auto& dir = fuzz::scratch_dir();
-  static const bool rig_written = (fuzz::write_file(dir / "rig.json", kRig), true);
+  static const bool rig_written = (fuzz::write_file(dir / "rig.json", fuzz::kTwoCameraRig), true);
   (void)rig_written;
   const auto parts = fuzz::split_input(data, size, 2);  // the graph, then a base graph it may extend
   fuzz::write_file(dir / "graph.json", parts[0]);

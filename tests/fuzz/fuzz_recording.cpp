@@ -7,18 +7,11 @@
 #include <rgbdflow/capture/recording.hpp>
 #include <rgbdflow/error.hpp>
 
-namespace {
-const char* kRig =
-    R"({"cameras": [{"id": "k0", "ir": {"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24},
-  "camera_to_world": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "T": [0, 0, 2]}},
-  {"id": "k1", "ir": {"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24},
-  "camera_to_world": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "T": [1, 0, 2]}}]})";
-}
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace rgbdflow;
   const auto dir = fuzz::scratch_dir() / "recording";
-  static const bool made = (std::filesystem::create_directories(dir), fuzz::write_file(dir / "rig.json", kRig), true);
+  static const bool made =
+      (std::filesystem::create_directories(dir), fuzz::write_file(dir / "rig.json", fuzz::kTwoCameraRig), true);
   (void)made;
   const auto parts = fuzz::split_input(data, size, 2);
   fuzz::write_file(dir / "frames.csv", parts[0]);

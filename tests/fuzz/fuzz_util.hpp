@@ -13,6 +13,13 @@
 
 namespace rgbdflow::fuzz {
 
+// A small two-camera rig (64 x 48 images) that the targets write beside their input.
+inline constexpr const char* kTwoCameraRig =
+    R"({"cameras": [{"id": "k0", "ir": {"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24},
+  "camera_to_world": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "T": [0, 0, 2]}},
+  {"id": "k1", "ir": {"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24},
+  "camera_to_world": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "T": [1, 0, 2]}}]})";
+
 // A folder of this process (on /dev/shm when there is one: the targets write files every run).
 inline const std::filesystem::path& scratch_dir() {
   static const std::filesystem::path dir = [] {

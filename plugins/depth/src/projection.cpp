@@ -93,6 +93,19 @@ float border_r2_max(const Intrinsics& k) {
   return static_cast<float>(1.21 * r2);
 }
 
+// The RGB lens of a registration in the form the row kernels take.
+detail::LensParams lens_params(const ColourRegistration& reg) {
+  const float* d = reg.rgb_distortion();
+  detail::LensParams lens;
+  lens.k1 = d[0];
+  lens.k2 = d[1];
+  lens.p1 = d[2];
+  lens.p2 = d[3];
+  lens.k3 = d[4];
+  lens.r2_max = reg.rgb_r2_max();
+  return lens;
+}
+
 }  // namespace
 
 ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intrinsics& rgb,
@@ -136,13 +149,7 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float*
   if (identity_) {
     detail::identity_row(depth_row, row, w_, index_out, w_);
   } else if (lens_) {
-    detail::LensParams lens;
-    lens.k1 = dist_[0];
-    lens.k2 = dist_[1];
-    lens.p1 = dist_[2];
-    lens.p2 = dist_[3];
-    lens.k3 = dist_[4];
-    lens.r2_max = r2_max_;
+    const detail::LensParams lens = lens_params(*this);
     detail::registration_lens_row(depth_row, rays_.rx_row(row), rays_.ry_row(row), r_, t_, fx_, fy_, cx_, cy_, lens,
                                   rgb_w_, rgb_h_, index_out, w_);
   } else {
@@ -167,13 +174,7 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::segment_indices(int row, const fl
     const int base = row * w_ + u0;
     for (int i = 0; i < n; ++i) index_out[i] = z[i] > 0.0f ? base + i : -1;
   } else if (lens_) {
-    detail::LensParams lens;
-    lens.k1 = dist_[0];
-    lens.k2 = dist_[1];
-    lens.p1 = dist_[2];
-    lens.p2 = dist_[3];
-    lens.k3 = dist_[4];
-    lens.r2_max = r2_max_;
+    const detail::LensParams lens = lens_params(*this);
     detail::registration_lens_row(z, rays_.rx_row(row) + u0, rays_.ry_row(row) + u0, r_, t_, fx_, fy_, cx_, cy_, lens,
                                   rgb_w_, rgb_h_, index_out, n);
   } else {
@@ -200,13 +201,7 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::subsampled_indices(int row, const
     const int base = row * w_;
     for (int i = 0; i < n; ++i) index_out[i] = zs[i] > 0.0f ? base + i * step : -1;
   } else if (lens_) {
-    detail::LensParams lens;
-    lens.k1 = dist_[0];
-    lens.k2 = dist_[1];
-    lens.p1 = dist_[2];
-    lens.p2 = dist_[3];
-    lens.k3 = dist_[4];
-    lens.r2_max = r2_max_;
+    const detail::LensParams lens = lens_params(*this);
     for (int i = 0; i < n; ++i) {
       xs[i] = rays_.rx_row(row)[i * step];
       ys[i] = rays_.ry_row(row)[i * step];
