@@ -54,6 +54,10 @@ struct ViewAddress {
   std::optional<int> port;
 };
 ViewAddress parse_view_address(const std::string& text);
+// `--view`'s value is optional, so `run --view graph.json` would read the graph as the address: a
+// `--view` followed by a graph file (a name ending in .json, or an existing file) is a bare
+// `--view` and moves to the end of the arguments. Everything else is left as it is.
+std::vector<std::string> place_bare_view_flag(std::vector<std::string> args);
 // Adds a view.server node to the document, wired to the graph's fused estimate (the one an
 // eval.trajectory reads), ground truth, and per camera the track feeding the fusion, the markers
 // feeding that track and the depth feeding those markers. InputError when the graph already has

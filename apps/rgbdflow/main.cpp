@@ -8,6 +8,8 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <string>
+#include <vector>
 
 int main(int argc, char** argv) {
   using namespace rgbdflow::cli;
@@ -31,8 +33,12 @@ int main(int argc, char** argv) {
     spdlog::set_level(global.verbose ? spdlog::level::debug : spdlog::level::warn);
   });
 
+  // `run --view graph.json`: the graph is not the view's address.
+  std::vector<std::string> args = place_bare_view_flag(std::vector<std::string>(argv, argv + argc));
+  std::vector<char*> arg_ptrs;
+  for (std::string& a : args) arg_ptrs.push_back(a.data());
   try {
-    app.parse(argc, argv);  // runs the chosen subcommand's callback, which sets exit_code
+    app.parse(static_cast<int>(arg_ptrs.size()), arg_ptrs.data());  // runs the chosen subcommand's callback, which sets exit_code
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : kExitBadInput;

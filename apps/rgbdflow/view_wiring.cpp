@@ -7,6 +7,7 @@
 #include <arpa/inet.h>
 #include <algorithm>
 #include <cctype>
+#include <filesystem>
 #include <optional>
 #include <set>
 
@@ -94,6 +95,20 @@ ViewAddress parse_view_address(const std::string& text) {
     a.port = p;
   }
   return a;
+}
+
+std::vector<std::string> place_bare_view_flag(std::vector<std::string> args) {
+  for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+    if (args[i] != "--view") continue;
+    const std::string& next = args[i + 1];
+    std::error_code ec;
+    const bool graph_file = (next.size() > 5 && next.ends_with(".json")) || std::filesystem::is_regular_file(next, ec);
+    if (!graph_file) break;
+    args.erase(args.begin() + static_cast<std::ptrdiff_t>(i));
+    args.push_back("--view");
+    break;
+  }
+  return args;
 }
 
 void add_view_node(GraphDocument& doc, const Registry& registry, const ViewAddress& where) {

@@ -1,12 +1,14 @@
 // The live view's cost to the main job (docs/live-view.md "Cost"): graphs/five_kinect.json on the
-// simulator (its own in_flight, 1), without the view and with a view.server node wired as
+// simulator (its own in_flight, 1), without the view, with the view node and no client, and with a view.server node wired as
 // `rgbdflow run --view` wires it and one Foxglove client connected (subscribed to every channel:
 // poses, rig, statistics and the ten camera images at the default 5 per second; it reads
 // everything). The two alternate in one process, --repeat times each, after a warm-up run; the
-// table gives ticks/s (median), the ratio with/without and the load average. The machine may be
+// table gives ticks/s (median), the ratio with/without (the median of each repetition's pair, and
+// the ratio of the medians), the process's CPU time per tick with and
+// without (the view's cost on a machine whose load makes ticks/s noisy) and the load average. The machine may be
 // shared: the load average is printed with every run.
 //
-//   build/bench/pipeline/rgbdflow_bench_view [--ticks 300] [--repeat 5] [--image-fps 5]
+//   build/bench/pipeline/rgbdflow_bench_view [--ticks 300] [--repeat 7] [--image-fps 5]
 #include "bench_util.hpp"
 
 #include <rgbdflow/executor.hpp>
@@ -18,6 +20,7 @@
 #include <spdlog/spdlog.h>
 #include <opencv2/core.hpp>
 
+#include <sys/resource.h>
 #include <unistd.h>
 #include <algorithm>
 #include <cstdio>
@@ -37,8 +40,16 @@ using rgbdflow::bench::median;
 
 struct Sample {
   double ticks_per_s = 0;
+  double cpu_ms_per_tick = 0;  // the process's user + system CPU time over the run, per tick
   std::uint64_t messages = 0, bytes = 0;
 };
+
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
 
 // The view node as `rgbdflow run --view` adds it to five_kinect.json (apps/rgbdflow/view_wiring.cpp).
 void add_view(GraphDocument& doc, const Rig& rig) {
@@ -64,7 +75,8 @@ void add_view(GraphDocument& doc, const Rig& rig) {
   }
 }
 
-Sample run(const Registry& reg, bool view, std::uint64_t ticks, const fs::path& out, double image_fps) {
+Sample run(const Registry& reg, bool view, bool client_connected, std::uint64_t ticks, const fs::path& out,
+           double image_fps) {
   const fs::path graph = fs::path(RGBDFLOW_SOURCE_DIR) / "graphs/five_kinect.json";
   GraphDocument doc = load_graph_document(graph);
   add_overrides(doc, {"trajectory.plots=false"});
@@ -75,7 +87,7 @@ Sample run(const Registry& reg, bool view, std::uint64_t ticks, const fs::path& 
   o.output_dir = out;
   Executor ex(g, reg, o);  // the view's server listens from here
   std::unique_ptr<view::ReadingClient> client;
-  if (view) {
+  if (view && client_connected) {
     std::ifstream f(out / "url.txt");
     std::string url;
     f >> url;  // http://127.0.0.1:PORT/
@@ -85,10 +97,13 @@ Sample run(const Registry& reg, bool view, std::uint64_t ticks, const fs::path& 
     for (int i = 0; i < 200 && client->channels() == 0; ++i) usleep(10000);
     if (client->channels() == 0) throw std::runtime_error("the client did not subscribe");
   }
+  const double cpu0 = process_cpu_s();
   const RunResult r = ex.run();
+  const double cpu = process_cpu_s() - cpu0;
   if (r.failed) throw std::runtime_error(r.error);
   Sample s;
   s.ticks_per_s = r.seconds > 0 ? static_cast<double>(r.ticks) / r.seconds : 0;
+  s.cpu_ms_per_tick = r.ticks > 0 ? 1e3 * cpu / static_cast<double>(r.ticks) : 0;
   if (client) {
     s.messages = client->binary_messages();
     s.bytes = client->bytes();
@@ -100,7 +115,7 @@ Sample run(const Registry& reg, bool view, std::uint64_t ticks, const fs::path& 
 
 int main(int argc, char** argv) {
   std::uint64_t ticks = 300;
-  int repeat = 5;
+  int repeat = 7;
   double image_fps = 5.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
@@ -122,31 +137,53 @@ int main(int argc, char** argv) {
   reg.load_directory(RGBDFLOW_PLUGIN_BUILD_DIR);
   const fs::path work = fs::temp_directory_path() / fmt::format("rgbdflow_bench_view_{}", getpid());
   fs::create_directories(work);
-  run(reg, true, std::min<std::uint64_t>(ticks, 60), work / "warmup", image_fps);
-  std::vector<double> without, with;
+  run(reg, true, true, std::min<std::uint64_t>(ticks, 60), work / "warmup", image_fps);
+  std::vector<double> without, with, cpu_without, cpu_with, pair_ratio, idle, cpu_idle;
   std::uint64_t messages = 0, bytes = 0;
+  // Three variants per repetition, their order rotated from one repetition to the next (a
+  // variant's place in the sequence must not decide its speed): 0 without the view, 1 with the
+  // view and one client, 2 the view node without a client (the stage's and the graph's share).
+  std::vector<double> ticks_of[3], cpu_of[3];
+  const char* const kLabel[3] = {"without the view:", "view + 1 client:", "view, no client:"};
   for (int r = 0; r < repeat; ++r) {
-    for (const bool v : {false, true}) {
-      const Sample s = run(reg, v, ticks, work / (v ? "with" : "without"), image_fps);
-      (v ? with : without).push_back(s.ticks_per_s);
-      if (v) {
+    for (int k = 0; k < 3; ++k) {
+      const int variant = (r + k) % 3;
+      const Sample s = run(reg, variant != 0, variant == 1, ticks, work / fmt::format("v{}", variant), image_fps);
+      ticks_of[variant].push_back(s.ticks_per_s);
+      cpu_of[variant].push_back(s.cpu_ms_per_tick);
+      if (variant == 1) {
         messages += s.messages;
         bytes += s.bytes;
       }
-      std::printf("  rep %d %-28s %7.1f ticks/s%s (load %s)\n", r + 1,
-                  v ? "view + 1 client:" : "without the view:", s.ticks_per_s,
-                  v ? fmt::format(", the client read {} messages, {:.1f} MB", s.messages, s.bytes / 1e6).c_str() : "",
+      std::printf("  rep %d %-20s %7.1f ticks/s, %.2f CPU ms/tick%s (load %s)\n", r + 1, kLabel[variant],
+                  s.ticks_per_s, s.cpu_ms_per_tick,
+                  variant == 1
+                      ? fmt::format(", the client read {} messages, {:.1f} MB", s.messages, s.bytes / 1e6).c_str()
+                      : "",
                   loadavg().c_str());
       std::fflush(stdout);
     }
+    pair_ratio.push_back(ticks_of[1].back() / ticks_of[0].back());  // neighbours in time: slow drift cancels
   }
+  without = ticks_of[0];
+  with = ticks_of[1];
+  idle = ticks_of[2];
+  cpu_without = cpu_of[0];
+  cpu_with = cpu_of[1];
+  cpu_idle = cpu_of[2];
   const double a = median(without), b = median(with);
   std::printf("\ngraphs/five_kinect.json, simulator, %llu ticks per run, %d runs each (median):\n",
               static_cast<unsigned long long>(ticks), repeat);
   std::printf("  without the view          %7.1f ticks/s\n", a);
   std::printf("  view + 1 client (all channels, images at %.0f/s)  %7.1f ticks/s\n", image_fps, b);
-  std::printf("  ratio                     %7.3f (%s 0.95)\n", a > 0 ? b / a : 0.0,
-              a > 0 && b / a >= 0.95 ? ">=" : "<");
+  const double pr = median(pair_ratio);
+  std::printf("  ratio of the medians      %7.3f\n", a > 0 ? b / a : 0.0);
+  std::printf("  ratio (median of the runs' pairs)  %.3f (%s 0.95)\n", pr, pr >= 0.95 ? ">=" : "<");
+  const double ca = median(cpu_without), cb = median(cpu_with), ci = median(cpu_idle);
+  std::printf("  view, no client           %7.1f ticks/s\n", median(idle));
+  std::printf("  CPU per tick (the process)   %.2f ms without, %.2f ms with the view and no client, %.2f ms with "
+              "a client: the view costs %.1f%% (%.1f%% without a client)\n",
+              ca, ci, cb, ca > 0 ? 100.0 * (cb - ca) / ca : 0.0, ca > 0 ? 100.0 * (ci - ca) / ca : 0.0);
   std::printf("  the client read %.1f messages and %.2f MB per run\n", static_cast<double>(messages) / repeat,
               static_cast<double>(bytes) / repeat / 1e6);
   std::printf("load average at the end: %s\n", loadavg().c_str());

@@ -1,6 +1,6 @@
 // rgbdflow run --view: bad addresses and a taken port are bad input (exit 2, one clear line), the
 // view node is added and wired (rgbdflow run ... --view with a few frames, the URL printed), and a
-// graph that already has a view.server node refuses --view.
+// graph that already has a view.server node refuses --view; a bare --view before the graph.
 #include "../e2e/cli_util.hpp"
 
 #include <gtest/gtest.h>
@@ -51,6 +51,16 @@ TEST(CliView, AddsAWiredViewNodeAndPrintsItsUrl) {
   // The view ran as a node of the graph, once per tick.
   const std::string stats = e2e::read_file(out / "stats.json");
   EXPECT_NE(stats.find("\"view\": {\n      \"count\": 5"), std::string::npos) << stats;
+}
+
+// --view's value is optional: right before the graph it is a bare --view, the graph stays the graph.
+TEST(CliView, ABareViewBeforeTheGraphLeavesTheGraphAlone) {
+  const fs::path out = out_dir("bare");
+  const auto r = rgbdflow("run --view graphs/five_kinect.json --frames 5 -q --set trajectory.plots=false "
+                          "--set view.port=0 --set view.url_file=url.txt --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(e2e::read_file(out / "url.txt").rfind("http://127.0.0.1:", 0), 0u);
+  EXPECT_NE(e2e::read_file(out / "stats.json").find("\"view\": {\n      \"count\": 5"), std::string::npos);
 }
 
 TEST(CliView, AGraphWithAViewNodeRefusesViewAndRunsItsOwn) {

@@ -160,6 +160,38 @@ TEST(FoxgloveServer, AClientThatDoesNotReadLosesOldFramesAndIsClosedOthersKeepGo
   server.stop("bye");
 }
 
+// Replies are never dropped, so a client that sends requests and never reads their replies would
+// grow its queue without bound: past control_queue_bytes it is closed as bad input (well before
+// the stall timeout), and the server keeps serving others.
+TEST(FoxgloveServer, AClientThatAsksButNeverReadsTheRepliesIsClosed) {
+  ServerOptions o = loopback();
+  o.control_queue_bytes = 256 * 1024;
+  o.stall_timeout_s = 60.0;  // the bound, not the stall check, must close it
+  FoxgloveServer server(o);
+  server.add_channel({"/a", "test.A", "{}"});
+  server.start();
+  RawClient flooder(server.port());
+  flooder.read_json();  // serverInfo
+  flooder.read_json();  // advertise
+  // Each reply echoes the 4 KiB id: 20,000 requests ask for 80 MB of replies, far beyond what
+  // the sockets' buffers can hold.
+  const json request = {{"op", "getParameters"}, {"parameterNames", {"image_fps"}}, {"id", std::string(4096, 'q')}};
+  int sent = 0;
+  try {
+    for (; sent < 20000; ++sent) flooder.send(request);
+  } catch (const boost::system::system_error&) {
+    // the server closed the connection under our writes
+  }
+  ASSERT_TRUE(eventually([&] { return server.counters().closed_bad_input == 1; }, 10000ms)) << sent << " sent";
+  EXPECT_EQ(server.counters().closed_stalled, 0u);
+  EXPECT_TRUE(eventually([&] { return server.client_count() == 0; }));
+  // Others still connect and are answered.
+  RawClient next(server.port());
+  EXPECT_EQ(next.read_json()["op"], "serverInfo");
+  EXPECT_TRUE(eventually([&] { return server.client_count() == 1; }));
+  server.stop("bye");
+}
+
 TEST(FoxgloveServer, RefusesAWebSocketWithoutTheSubprotocolAndServesFiles) {
   FoxgloveServer server(loopback());
   server.start();
@@ -190,6 +222,9 @@ TEST(FoxgloveServer, Base64MatchesRfc4648) {
   EXPECT_EQ(b("foob"), "Zm9vYg==");
   EXPECT_EQ(b("fooba"), "Zm9vYmE=");
   EXPECT_EQ(b("foobar"), "Zm9vYmFy");
+  std::string text = "\"data\":\"";  // base64_append keeps what is there
+  base64_append(reinterpret_cast<const unsigned char*>("fooba"), 5, text);
+  EXPECT_EQ(text, "\"data\":\"Zm9vYmE=");
 }
 
 }  // namespace

@@ -9,10 +9,12 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <pthread.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 #include <array>
+#include <atomic>
 #include <cstdio>
 #include <deque>
 #include <limits>
@@ -63,6 +65,16 @@ struct Frame {
 
 class WsSession;
 
+// The counters, written on the server thread and read from any (FoxgloveServer::counters()).
+struct AtomicCounters {
+  std::atomic<std::uint64_t> connections{0}, rejected{0}, closed_bad_input{0}, closed_stalled{0};
+  std::atomic<std::uint64_t> messages_sent{0}, messages_dropped{0};
+  ServerCounters snapshot() const {
+    return {connections.load(), rejected.load(), closed_bad_input.load(), closed_stalled.load(),
+            messages_sent.load(), messages_dropped.load()};
+  }
+};
+
 }  // namespace
 
 struct FoxgloveServer::Impl {
@@ -82,8 +94,11 @@ struct FoxgloveServer::Impl {
   std::size_t pending_upgrades = 0;
   bool started = false, stopping = false, stopped = false;
   std::string session_id;
-  ServerCounters counters;
+  AtomicCounters counters;
+  std::atomic<std::size_t> client_count{0};  // sessions.size(), for other threads
   std::string server_info, advertise;
+
+  void sessions_changed() { client_count.store(sessions.size()); }
 
   void accept();
   void arm_tick();
@@ -188,6 +203,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       if (server_.stopping && !ec) {
         // The run ended during the handshake: say so and close.
         server_.sessions[id_] = shared_from_this();
+        server_.sessions_changed();
         status(0, "run finished");
         close_after_flush(websocket::close_code::going_away, "run finished");
         read();
@@ -196,6 +212,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       return;
     }
     server_.sessions[id_] = shared_from_this();
+    server_.sessions_changed();
     ++server_.counters.connections;
     send_text(std::make_shared<const std::string>(server_.server_info));
     send_text(std::make_shared<const std::string>(server_.advertise));
@@ -342,7 +359,17 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
   void enqueue(Frame f) {
     queued_bytes_ += f.size();
+    if (!f.droppable) control_bytes_ += f.size();
     queue_.push_back(std::move(f));
+    if (control_bytes_ > server_.options.control_queue_bytes) {
+      // It asks but does not read the answers: those cannot be dropped, so the client goes.
+      ++server_.counters.closed_bad_input;
+      queue_.clear();
+      queued_bytes_ = control_bytes_ = 0;
+      closing_ = true;
+      abort();  // the pending read and write end with an error: gone()
+      return;
+    }
     // Drop the oldest data frames beyond the bound; control messages stay.
     for (auto it = queue_.begin(); queued_bytes_ > server_.options.client_queue_bytes && it != queue_.end();) {
       if (it->droppable) {
@@ -369,6 +396,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     current_ = std::move(queue_.front());
     queue_.pop_front();
     queued_bytes_ -= current_.size();
+    if (!current_.droppable) control_bytes_ -= current_.size();
     writing_ = true;
     write_started_ = FoxgloveServer::Clock::now();
     ws_.text(current_.text);
@@ -397,6 +425,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     removed_ = true;
     unsubscribe_all();
     queue_.clear();
+    queued_bytes_ = control_bytes_ = 0;
     server_.remove(id_);
   }
 
@@ -410,6 +439,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   std::map<std::uint32_t, FoxgloveServer::Clock::time_point> last_sent_;
   std::deque<Frame> queue_;
   std::size_t queued_bytes_ = 0;
+  std::size_t control_bytes_ = 0;  // of queued_bytes_: frames that are never dropped
   Frame current_;
   bool writing_ = false, closing_ = false, close_started_ = false, removed_ = false;
   FoxgloveServer::Clock::time_point write_started_{};
@@ -518,6 +548,7 @@ void FoxgloveServer::Impl::arm_tick() {
       ++counters.closed_stalled;
       s->unsubscribe_all();
       sessions.erase(s->id());
+      sessions_changed();
       s->abort();
     }
     if (tick_handler) tick_handler();
@@ -527,6 +558,7 @@ void FoxgloveServer::Impl::arm_tick() {
 
 void FoxgloveServer::Impl::remove(std::uint64_t id) {
   sessions.erase(id);
+  sessions_changed();
   if (stopping && sessions.empty() && pending_upgrades == 0) ioc.stop();
 }
 
@@ -616,7 +648,8 @@ void FoxgloveServer::start() {
   m.arm_tick();
   m.thread = std::thread([&m] {
 #ifdef __linux__
-    if (m.options.low_priority) setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+    pthread_setname_np(pthread_self(), "rgbdflow-view");  // as top -H and perf show it
+    if (m.options.low_priority) setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
 #endif
     // A handler that throws (an encoder's exception, memory) must not take the run down with
     // it: the error is logged and the server serves on; after many it stops serving.
@@ -680,13 +713,12 @@ void FoxgloveServer::send_to(std::uint64_t client, std::uint32_t channel, std::u
   s->send_data(channel, timestamp_ns, payload, Clock::now());
 }
 
-std::size_t FoxgloveServer::client_count() const { return impl_->sessions.size(); }
-ServerCounters FoxgloveServer::counters() const { return impl_->counters; }
+std::size_t FoxgloveServer::client_count() const { return impl_->client_count.load(); }
+ServerCounters FoxgloveServer::counters() const { return impl_->counters.snapshot(); }
 
-std::string base64_encode(const unsigned char* data, std::size_t size) {
+void base64_append(const unsigned char* data, std::size_t size, std::string& out) {
   static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((size + 2) / 3 * 4);
+  out.reserve(out.size() + (size + 2) / 3 * 4);
   std::size_t i = 0;
   for (; i + 2 < size; i += 3) {
     const std::uint32_t v = (std::uint32_t{data[i]} << 16) | (std::uint32_t{data[i + 1]} << 8) | data[i + 2];
@@ -707,6 +739,11 @@ std::string base64_encode(const unsigned char* data, std::size_t size) {
     out += kAlphabet[(v >> 6) & 63];
     out += '=';
   }
+}
+
+std::string base64_encode(const unsigned char* data, std::size_t size) {
+  std::string out;
+  base64_append(data, size, out);
   return out;
 }
 

@@ -10,7 +10,7 @@
 //          /stats, /cameras/<id>/estimate, /cameras/<id>/image, /cameras/<id>/depth).
 // Never slows the run: process() only copies message pointers into a bounded queue (drop-oldest,
 // `queue_ticks`); a depth frame is kept only when a client is due an image of that camera. JSON,
-// resizing and JPEG encoding happen on the server's own thread (nice +10). A stuck client loses
+// resizing and JPEG encoding happen on the server's own thread (nice +19). A stuck client loses
 // frames (its queue is bounded) and is disconnected after 5 s without progress.
 // Params:  address        string, default "127.0.0.1"
 //          port           integer 0..65535, default 8765 (0: a free port; the URL printed says which)
@@ -480,13 +480,18 @@ class ViewStage final : public StageOf<ViewOptions> {
     const int h = std::max(1, static_cast<int>(std::lround(static_cast<double>(w) * src_h / std::max(1, src_w))));
     const double s = static_cast<double>(w) / std::max(1, src_w);
     auto send = [&](std::uint32_t channel, const cv::Mat& img) {
-      std::vector<unsigned char> jpeg;
-      if (!cv::imencode(".jpg", img, jpeg, {cv::IMWRITE_JPEG_QUALITY, o_.jpeg_quality})) return;
-      server_->publish(channel, ts,
-                       payload({{"timestamp", time},
-                                {"frame_id", cam.id},
-                                {"format", "jpeg"},
-                                {"data", base64_encode(jpeg.data(), jpeg.size())}}));
+      if (!cv::imencode(".jpg", img, jpeg_, {cv::IMWRITE_JPEG_QUALITY, o_.jpeg_quality})) return;
+      // The base64 text needs no JSON escaping: it is spliced in rather than dumped through the
+      // JSON writer, which escapes character by character (most of the image channel's cost).
+      std::string head = json{{"timestamp", time}, {"frame_id", cam.id}, {"format", "jpeg"}}.dump();
+      head.pop_back();  // the closing brace
+      auto text = std::make_shared<std::string>();
+      text->reserve(head.size() + 12 + (jpeg_.size() + 2) / 3 * 4);
+      *text += head;
+      *text += ",\"data\":\"";
+      base64_append(jpeg_.data(), jpeg_.size(), *text);
+      *text += "\"}";
+      server_->publish(channel, ts, std::move(text));
     };
     auto blank = [&](const char* what) {
       cv::Mat img(h, w, CV_8UC3, cv::Scalar(40, 40, 40));
@@ -495,9 +500,17 @@ class ViewStage final : public StageOf<ViewOptions> {
     };
     if (server_->due(ch_image_[c], now)) {
       cv::Mat img;
-      const cv::Mat bgr = d.valid ? d.colour_image() : cv::Mat();  // whole, from the regions if need be
-      if (!bgr.empty()) {
-        cv::resize(bgr, img, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      if (d.valid && !d.bgr.empty()) {
+        cv::resize(d.bgr, img, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      } else if (d.valid && d.regions && !d.depth.empty()) {
+        // On demand: registered at every step-th pixel only (a tile needs no more), not whole.
+        d.regions->colour_subsampled(d.depth, std::max(1, src_w / w), sampled_);
+        if (sampled_.cols == w && sampled_.rows == h)
+          img = sampled_;
+        else
+          cv::resize(sampled_, img, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      }
+      if (!img.empty()) {
         if (pose) {
           std::vector<cv::Point> pts;
           for (std::size_t i = 0; i < pose->markers.size(); ++i) {
@@ -602,6 +615,8 @@ class ViewStage final : public StageOf<ViewOptions> {
   std::vector<std::uint32_t> ch_est_, ch_image_, ch_depth_;
   std::shared_ptr<const std::string> rig_payload_, last_stats_;
   double last_stamp_ = 0.0;
+  std::vector<unsigned char> jpeg_;  // kept between images: no allocation per image
+  cv::Mat sampled_;
   FoxgloveServer::Clock::time_point last_stats_time_{}, prev_time_{};
   json prev_stats_;
 };

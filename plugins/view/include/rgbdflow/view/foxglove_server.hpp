@@ -47,11 +47,14 @@ struct ServerOptions {
   std::string name = "rgbdflow";
   std::size_t max_clients = 32;
   std::size_t client_queue_bytes = std::size_t{8} << 20;  // per client; oldest data dropped beyond
+  // Replies and status messages are never dropped: a client with more than this waiting for it
+  // (it sends requests but does not read) is closed as bad input.
+  std::size_t control_queue_bytes = std::size_t{1} << 20;
   double stall_timeout_s = 5.0;                           // a write pending longer closes the client
   double default_image_fps = 5.0;                         // "image_fps" until a client sets its own
   double max_image_fps = 30.0;
   std::map<std::string, StaticFile> files;  // path ("/" included) -> file
-  bool low_priority = true;                 // the server thread runs at nice +10 (Linux)
+  bool low_priority = true;                 // the server thread runs at nice +19 (Linux)
 };
 
 struct ChannelSpec {
@@ -115,5 +118,6 @@ class FoxgloveServer {
 
 // Standard base64 (RFC 4648, with padding), for "bytes" fields of JSON-encoded messages.
 std::string base64_encode(const unsigned char* data, std::size_t size);
+void base64_append(const unsigned char* data, std::size_t size, std::string& out);  // appends to out
 
 }  // namespace rgbdflow::view
