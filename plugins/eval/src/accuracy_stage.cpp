@@ -26,6 +26,9 @@
 //   that is right gives about 0.95, one too small less, one too large about 1.0 (nees_mean then far below 3);
 //   tracked_fraction_consistent = ticks with the markers visible to some camera and a valid
 //   estimate whose NEES is within that bound / ticks visible.
+//   beyond_3sigma = the fraction of the compared ticks whose error exceeds three standard
+//   deviations on some world axis (|e_i| > 3 sqrt(P_ii), rgbdflow/chi_square.hpp: at most 0.81% for
+//   a consistent covariance); beyond_3sigma_coasting the same over the compared coasting ticks.
 //   Measured and coasting ticks apart: rms_measured / ticks_measured over the ticks on which the
 //   estimate used a measurement (a camera: its own; fused: status "measured"), rms_coasting /
 //   ticks_coasting over the ticks it was a prediction only (a camera's coasting ticks count here
@@ -68,10 +71,16 @@ struct ErrorStats {
   std::uint64_t nees_pd = 0;                  // of which with a positive definite P
   double nees_sum = 0.0;                      // over those
   std::uint64_t consistent_visible = 0;       // valid, NEES within the bound, on a tick with visible_mask != 0
+  std::uint64_t beyond_3sigma = 0;            // compared ticks with an axis error beyond 3 sigma
+  std::uint64_t coasting_compared = 0, coasting_beyond_3sigma = 0;  // the same over the coasting ticks
 
   // NEES of error e under covariance P; false (and counted outside the bound) when P is not
   // positive definite.
-  bool add_nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
+  bool add_nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P, bool coasting) {
+    const bool beyond = beyond_three_sigma(e, P);
+    beyond_3sigma += beyond;
+    coasting_compared += coasting;
+    coasting_beyond_3sigma += coasting && beyond;
     const Eigen::LLT<Eigen::Matrix3d> llt(P);
     ++nees_n;
     if (llt.info() != Eigen::Success || !P.allFinite()) return false;
@@ -156,7 +165,8 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
         s.add(err);
         const bool consistent =
             s.add_nees(err, T.R * e->P.topLeftCorner<3, 3>() * T.R.transpose() +
-                                extrinsic_point_covariance(rig_->cameras[c], truth->position + err));
+                                extrinsic_point_covariance(rig_->cameras[c], truth->position + err),
+                       !e->measured);
         if (visible && consistent) ++s.consistent_visible;
       }
       ++s.valid_any;
@@ -167,7 +177,8 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
       const Eigen::Vector3d err = fused->position - truth->position;
       fused_.add(err);
       (fused->status == TrackStatus::kCoasting ? fused_.coasting : fused_.measured).add(err);
-      if (fused_.add_nees(err, fused->P) && visible) ++fused_.consistent_visible;
+      if (fused_.add_nees(err, fused->P, fused->status == TrackStatus::kCoasting) && visible)
+        ++fused_.consistent_visible;
       ++fused_.valid_any;
       if (visible) ++fused_.tracked_visible;
     }
@@ -222,6 +233,8 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     r["nees_mean"] = s.nees_pd > 0 ? nlohmann::json(s.nees_sum / static_cast<double>(s.nees_pd)) : nlohmann::json();
     r["nees_within_95"] = ratio(s.nees_within, s.nees_n);
     r["tracked_fraction_consistent"] = ratio(s.consistent_visible, ticks_visible_);
+    r["beyond_3sigma"] = ratio(s.beyond_3sigma, s.nees_n);
+    r["beyond_3sigma_coasting"] = ratio(s.coasting_beyond_3sigma, s.coasting_compared);
     return r;
   }
 
@@ -256,6 +269,10 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     s += "\n| NEES within 95% bound |";
     for (const ErrorStats* st : stats)
       s += st->nees_n > 0 ? fmt::format(" {:.3f} |", static_cast<double>(st->nees_within) / st->nees_n)
+                          : std::string(" - |");
+    s += "\n| beyond 3 sigma on an axis |";
+    for (const ErrorStats* st : stats)
+      s += st->nees_n > 0 ? fmt::format(" {:.3f} |", static_cast<double>(st->beyond_3sigma) / st->nees_n)
                           : std::string(" - |");
     s += "\n| RMS coasting (ticks) |";
     for (const ErrorStats* st : stats)

@@ -4,11 +4,13 @@
 // sequences and writes the best parameters of each of the four.
 // Inputs:  poses  PoseMeasurement per camera (camera frame, with ground truth)
 // Outputs: none; OUT/tuning.json ("kf", "rf": constant velocity; "kf_ca", "rf_ca": constant
-//          acceleration) and OUT/tuning.md (OUT: the output folder).
+//          acceleration; each with its covariance_scale and the fusion's coasting bounds
+//          max_coast_s and max_sigma_m, tuning.hpp) and OUT/tuning.md (OUT: the output folder).
 // Params:  accel_psd           grid axis of both filters, constant velocity
 //          jerk_psd            grid axis of both filters, constant acceleration (in place of accel_psd)
 //          measurement_scale   grid axis of both filters, both models
 //          theta, alpha, n_scale          extra grid axes of the robust filter
+//          required_sigma_m    0.02: the accuracy reported ticks must have (caps max_sigma_m)
 // Procedure: each camera's sequence (measurement when the pose is valid; ground truth moved into
 //   that camera's frame with the rig's calibrated extrinsics) is run through exactly the filter the
 //   stages run (TrackFilter) for every grid point; the score is the position RMS over every tick
@@ -48,6 +50,9 @@ class TuneStage final : public StageOf<TuningGrid> {
     s.param("theta", &TuningGrid::theta).schema(axis).describe("robust filter: H-infinity bound grid");
     s.param("alpha", &TuningGrid::alpha).schema(axis).describe("robust filter: uncertainty scaling grid");
     s.param("n_scale", &TuningGrid::n_scale).schema(axis).describe("robust filter: scale of N grid");
+    s.param("required_sigma_m", &TuningGrid::required_sigma_m)
+        .exclusive_minimum(0)
+        .describe("the accuracy reported ticks must have: caps the coasting bound max_sigma_m, m");
   }
 
   void configure(const TuningGrid& grid, const StageContext& ctx) override {
@@ -91,7 +96,8 @@ class TuneStage final : public StageOf<TuningGrid> {
                         {"ticks", all.size()}};
     std::string md =
         "| filter | motion_model | accel_psd | jerk_psd | measurement_scale | theta | alpha | n_scale | RMS (m) | "
-        "ticks | covariance_scale |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "ticks | covariance_scale | max_coast_s | max_sigma_m | coasting ticks beyond 3 sigma |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (MotionModelKind model : {MotionModelKind::kConstantVelocity, MotionModelKind::kConstantAcceleration}) {
       const bool ca = model == MotionModelKind::kConstantAcceleration;
       const std::string model_name = ca ? "constant_acceleration" : "constant_velocity";
@@ -103,10 +109,21 @@ class TuneStage final : public StageOf<TuningGrid> {
         const TuningResult r = tune_filter(cfg, all, grid_);
         const auto& b = r.best_point;
         const double cov_scale = consistent_covariance_scale(r.best, all);
+        TrackFilterConfig tuned = r.best;
+        tuned.covariance_scale = cov_scale;
+        const CoastBounds coast = choose_coast_bounds(study_coasting(tuned, all), 0.01, grid_.required_sigma_m);
         const std::string name = std::string(rf ? "rf" : "kf") + (ca ? "_ca" : "");
-        j[name] = {{"motion_model", model_name},           {"measurement_scale", b.measurement_scale},
-                   {"covariance_scale", cov_scale},        {"rms", b.rms},
-                   {"ticks_estimated", b.ticks_estimated}, {"grid_points", r.points.size()}};
+        j[name] = {{"motion_model", model_name},
+                   {"measurement_scale", b.measurement_scale},
+                   {"covariance_scale", cov_scale},
+                   {"rms", b.rms},
+                   {"ticks_estimated", b.ticks_estimated},
+                   {"grid_points", r.points.size()},
+                   {"max_coast_s", coast.max_coast_s},
+                   {"max_sigma_m", coast.max_sigma_m},
+                   {"coast_sigma_p99", coast.sigma_p99},
+                   {"coast_ticks_studied", coast.ticks},
+                   {"coast_beyond_3sigma", coast.beyond}};
         j[name][ca ? "jerk_psd" : "accel_psd"] = ca ? b.jerk_psd : b.accel_psd;
         if (rf) {
           j[name]["theta"] = b.theta;
@@ -114,16 +131,21 @@ class TuneStage final : public StageOf<TuningGrid> {
           j[name]["n_scale"] = b.n_scale;
         }
         const std::string psd = ca ? fmt::format("- | {}", b.jerk_psd) : fmt::format("{} | -", b.accel_psd);
-        md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {} | {:.5f} | {} | {:.3g} |\n", model_name, psd,
-                               b.measurement_scale, b.theta, b.alpha, b.n_scale, b.rms, b.ticks_estimated, cov_scale)
-                 : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} | {:.3g} |\n", model_name, psd,
-                               b.measurement_scale, b.rms, b.ticks_estimated, cov_scale);
+        const std::string coast_md = fmt::format("{:.3f} | {:.4f} (p99 {:.4f}) | {} of {}", coast.max_coast_s,
+                                                 coast.max_sigma_m, coast.sigma_p99, coast.beyond, coast.ticks);
+        md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {} | {:.5f} | {} | {:.3g} | {} |\n", model_name, psd,
+                               b.measurement_scale, b.theta, b.alpha, b.n_scale, b.rms, b.ticks_estimated, cov_scale,
+                               coast_md)
+                 : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} | {:.3g} | {} |\n", model_name, psd,
+                               b.measurement_scale, b.rms, b.ticks_estimated, cov_scale, coast_md);
         spdlog::warn(
             "filters.tune: best {} ({}): {} {}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points); "
-            "covariance_scale {:.3g}",
+            "covariance_scale {:.3g}; coasting: max_coast_s {:.3f}, max_sigma_m {:.4f} (p99 {:.4f}; {} of {} coasting "
+            "ticks beyond 3 sigma)",
             name, model_name, ca ? "jerk_psd" : "accel_psd", ca ? b.jerk_psd : b.accel_psd, b.measurement_scale,
             rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "", b.rms,
-            b.ticks_estimated, r.points.size(), cov_scale);
+            b.ticks_estimated, r.points.size(), cov_scale, coast.max_coast_s, coast.max_sigma_m, coast.sigma_p99,
+            coast.beyond, coast.ticks);
       }
     }
     write_file_atomically(out_ / "tuning.json", j.dump(2) + '\n');  // complete or absent; failures fail the run

@@ -4,6 +4,7 @@
 #include <rgbdflow/chi_square.hpp>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -53,6 +54,69 @@ double consistent_covariance_scale(const TrackFilterConfig& config, std::span<co
   const auto q = nees.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.95 * static_cast<double>(nees.size())) - 1);
   std::nth_element(nees.begin(), q, nees.end());
   return std::max(*q / kChi2Dof3P95, 1e-6);
+}
+
+CoastStudy study_coasting(const TrackFilterConfig& config, std::span<const TuningSample> samples, int period,
+                          int offsets) {
+  const int max_d = std::max(config.max_coast, 1);
+  const int gap = max_d + 1;
+  if (period <= gap || offsets < 1) throw std::invalid_argument("study_coasting: period must exceed max_coast + 1");
+  CoastStudy st;
+  st.dt = config.dt;
+  st.ticks.assign(static_cast<std::size_t>(max_d), 0);
+  st.beyond.assign(static_cast<std::size_t>(max_d), 0);
+  st.sigmas.assign(static_cast<std::size_t>(max_d), {});
+  for (int o = 0; o < offsets; ++o) {
+    const std::size_t phase = static_cast<std::size_t>(o) * static_cast<std::size_t>(period) / offsets;
+    TrackFilter f(config);
+    int since = 0;  // ticks since the last measurement
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      const TuningSample& s = samples[k];
+      const bool occluded = (k + phase) % static_cast<std::size_t>(period) >= static_cast<std::size_t>(period - gap);
+      const bool measured = s.measured && !occluded;
+      const TrackOutput& out = f.step(measured ? &s.measurement : nullptr);
+      since = measured ? 0 : since + 1;
+      if (!out.valid || out.measured || !s.has_truth || since < 1 || since > max_d) continue;
+      const Eigen::Matrix3d P = out.P.topLeftCorner<3, 3>();
+      const auto d = static_cast<std::size_t>(since - 1);
+      ++st.ticks[d];
+      st.beyond[d] += beyond_three_sigma(out.x.head<3>() - s.true_frame_truth, P);
+      const double l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(P, Eigen::EigenvaluesOnly).eigenvalues()(2);
+      st.sigmas[d].push_back(std::sqrt(std::max(l, 0.0)));
+    }
+  }
+  return st;
+}
+
+CoastBounds choose_coast_bounds(const CoastStudy& study, double max_exceed_rate, double required_sigma_m) {
+  CoastBounds b;
+  std::uint64_t ticks = 0, beyond = 0;
+  for (std::size_t d = 0; d < study.ticks.size(); ++d) {
+    ticks += study.ticks[d];
+    beyond += study.beyond[d];
+    if (study.ticks[d] == 0) continue;  // nothing learned at this duration
+    if (static_cast<double>(beyond) <= max_exceed_rate * static_cast<double>(ticks)) {
+      b.max_coast_ticks = static_cast<int>(d + 1);
+      b.ticks = ticks;
+      b.beyond = beyond;
+    }
+  }
+  if (b.max_coast_ticks == 0) return b;
+  // Half a tick more, so that the D-th tick is reported whatever the rounding of the stamps.
+  b.max_coast_s = (b.max_coast_ticks + 0.5) * study.dt;
+  std::vector<double> sigmas;
+  for (int d = 0; d < b.max_coast_ticks && d < static_cast<int>(study.sigmas.size()); ++d)
+    sigmas.insert(sigmas.end(), study.sigmas[static_cast<std::size_t>(d)].begin(),
+                  study.sigmas[static_cast<std::size_t>(d)].end());
+  double p99 = 0.0;
+  if (!sigmas.empty()) {  // nearest rank
+    const auto q = sigmas.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.99 * static_cast<double>(sigmas.size())) - 1);
+    std::nth_element(sigmas.begin(), q, sigmas.end());
+    p99 = *q;
+  }
+  b.sigma_p99 = p99;
+  b.max_sigma_m = std::min(p99, required_sigma_m);
+  return b;
 }
 
 TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples, const TuningGrid& grid) {

@@ -18,7 +18,23 @@
 //     covariance_scale = q95(NEES_k) / 7.81473  (q95: the 95th percentile, nearest rank; 7.81473
 //                        the 95% point of chi-square with 3 dof),
 // so that 95% of the ticks are within the 95% bound with the scaled covariance, as they are for
-// a consistent one. Tune on a
+// a consistent one.
+// Last, the coasting bounds of the fusion (fusion.ci max_coast_s and max_sigma_m), with the tuned
+// filter and its covariance_scale: full occlusions are simulated on the same sequence, a gap of
+// max_coast + 1 ticks (every measurement removed) in every `period` ticks, at `offsets` phases
+// spread over the period (so that gaps start everywhere along the path), and on every coasting
+// tick (a valid estimate without a measurement, d ticks after the last one; natural gaps count
+// too) the error against the truth in the camera's true frame is tested against three sigma on
+// each axis (beyond_three_sigma, rgbdflow/chi_square.hpp). Then
+//     D = the largest d such that, over every coasting tick with d' <= D, at most
+//         max_exceed_rate (1%) are beyond three sigma;
+//     max_coast_s = (D + 1/2) dt (half a tick more: the D-th tick is reported whatever the
+//         rounding of the stamps);
+//     max_sigma_m = min(the 99th percentile of the position sigma (sqrt of P's largest
+//         eigenvalue) over those ticks, beyond which the covariance was hardly checked;
+//         required_sigma_m, the accuracy reported ticks must have: a prediction less sure than
+//         that is of no use to the robot, however honest its covariance).
+// D = 0 (max_coast_s 0: lost on the first tick without a measurement) when even d = 1 fails. Tune on a
 // scenario that is NOT the evaluation one (other seed, other motion), then put the chosen values
 // into the graphs or the stage defaults.
 #pragma once
@@ -27,6 +43,8 @@
 
 #include <Eigen/Core>
 
+#include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -48,6 +66,9 @@ struct TuningGrid {
   std::vector<double> theta{0.3, 0.5, 0.8};    // RF only
   std::vector<double> alpha{0.05, 0.1, 0.2};   // RF only
   std::vector<double> n_scale{0.5, 1.0, 2.0};  // RF only
+  // Not an axis: the accuracy reported ticks must have, which caps max_sigma_m (m; 2 cm, the
+  // fused RMS the tracker is to deliver on the ticks it reports).
+  double required_sigma_m = 0.02;
 };
 
 struct TuningPoint {
@@ -70,6 +91,26 @@ TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const Tun
 // covariance_scale for `config` over a sequence (definition above); 1 when no tick has an
 // estimate, truth and a positive definite P.
 double consistent_covariance_scale(const TrackFilterConfig& config, std::span<const TuningSample> samples);
+
+// The coasting study and the bounds chosen from it (definition above).
+struct CoastStudy {
+  double dt = 1.0 / 30.0;
+  // Index d - 1 for d = 1 .. max_coast ticks since the last measurement: coasting ticks with
+  // truth, those beyond three sigma, and the position sigma of each (m).
+  std::vector<std::uint64_t> ticks, beyond;
+  std::vector<std::vector<double>> sigmas;
+};
+struct CoastBounds {
+  int max_coast_ticks = 0;   // D
+  double max_coast_s = 0.0;  // (D + 1/2) dt, 0 when D = 0
+  double max_sigma_m = 0.0;
+  double sigma_p99 = 0.0;               // the percentile before the cap (m)
+  std::uint64_t ticks = 0, beyond = 0;  // coasting ticks with d <= D, and of them beyond 3 sigma
+};
+CoastStudy study_coasting(const TrackFilterConfig& config, std::span<const TuningSample> samples, int period = 150,
+                          int offsets = 15);
+CoastBounds choose_coast_bounds(const CoastStudy& study, double max_exceed_rate = 0.01,
+                                double required_sigma_m = std::numeric_limits<double>::infinity());
 
 // Grid search; throws std::invalid_argument on an empty grid axis or an empty sequence.
 TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSample> samples, const TuningGrid& grid);

@@ -44,8 +44,12 @@ struct FusionStageOptions {
   WeightRule rule = WeightRule::kPKZ;  // fusion.ci only; the other stages fix their rule
   FusedCovariance covariance = FusedCovariance::kIndependent;
   bool hold_last = false;
-  double max_coast_s = 1.0;   // s of prediction only before the track is declared lost
-  double max_sigma_m = 0.05;  // m: largest position standard deviation still reported
+  // The coasting bounds the tuning procedure chose for the robust filter's tracks, which fusion
+  // fuses by default (graphs/tuning.json; plugins/filters/src/tuning.hpp): 60 ticks at 30 Hz with
+  // at most 1% of the coasting ticks beyond three sigma (2.017 s), and the accuracy reported
+  // ticks must have (the percentile of the coasting sigmas is larger).
+  double max_coast_s = 2.017;  // s of prediction only before the track is declared lost
+  double max_sigma_m = 0.02;   // m: largest position standard deviation still reported
 };
 
 // Ports "estimates" (per camera, in) and "fused" (out) and the hold_last parameter; fusion.ci adds
@@ -69,7 +73,7 @@ class FusionStage : public StageOf<FusionStageOptions> {
   FusionOutput out_;
   bool hold_last_ = false;
   FusedCovariance covariance_ = FusedCovariance::kIndependent;
-  double max_coast_s_ = 1.0, max_sigma_m_ = 0.05;
+  double max_coast_s_ = 2.017, max_sigma_m_ = 0.02;
   bool lost_ = true;      // declared lost, and no camera has measured since
   bool started_ = false;  // an estimate has been seen
   double last_measured_stamp_ = 0.0;

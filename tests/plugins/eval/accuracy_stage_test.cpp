@@ -6,7 +6,11 @@
 
 #include <rgbdflow/messages.hpp>
 
+#include <rgbdflow/chi_square.hpp>
+
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include <cmath>
 #include <fstream>
@@ -159,7 +163,12 @@ TEST(EvalAccuracyStage, NeesAndMeasuredAndCoastingTicksByHand) {
   EXPECT_NEAR(f.at("rms_measured").get<double>(), 0.01, 1e-12);
   EXPECT_NEAR(f.at("rms_coasting").get<double>(), std::sqrt((1e-4 + 4e-4 + 1e-4) / 3), 1e-12);
   EXPECT_NEAR(f.at("tracked_fraction_consistent").get<double>(), 6.0 / 9.0, 1e-12);
+  // Beyond 3 sigma on an axis: ticks 6-7 (0.01 and 0.02 > 3 x 0.003) and tick 8 (a negative
+  // variance), all three of them coasting.
+  EXPECT_NEAR(f.at("beyond_3sigma").get<double>(), 3.0 / 9.0, 1e-12);
+  EXPECT_NEAR(f.at("beyond_3sigma_coasting").get<double>(), 1.0, 1e-12);
   const auto& k1 = j.at("results").at("k1");
+  EXPECT_TRUE(k1.at("beyond_3sigma_coasting").is_null());  // its coasting tick is not compared
   EXPECT_EQ(k1.at("ticks_estimated"), 8);  // measured ticks only (the default)
   EXPECT_NEAR(k1.at("nees_within_95").get<double>(), 0.0, 1e-12);
   EXPECT_NEAR(k1.at("nees_mean").get<double>(), 9.0, 1e-9);
@@ -170,6 +179,33 @@ TEST(EvalAccuracyStage, NeesAndMeasuredAndCoastingTicksByHand) {
   std::stringstream md;
   md << md_in.rdbuf();
   EXPECT_NE(md.str().find("| NEES within 95% bound | - | 0.000 | 0.667 |"), std::string::npos) << md.str();
+  EXPECT_NE(md.str().find("| beyond 3 sigma on an axis | - |"), std::string::npos) << md.str();
+}
+
+// The three-sigma test of rgbdflow/chi_square.hpp by hand, and its rate for a consistent
+// covariance: per axis the two-sided 3-sigma tail is erfc(3 / sqrt 2) = 0.27%, so at most 0.81%.
+TEST(ThreeSigma, PerAxisByHandAndTheGaussianRate) {
+  const Eigen::Matrix3d P = Eigen::Vector3d(1e-4, 4e-4, 9e-4).asDiagonal();  // sigmas 1, 2, 3 cm
+  EXPECT_FALSE(beyond_three_sigma({0.029, 0.059, 0.089}, P));
+  EXPECT_TRUE(beyond_three_sigma({0.031, 0, 0}, P));
+  EXPECT_TRUE(beyond_three_sigma({0, -0.061, 0}, P));
+  EXPECT_TRUE(beyond_three_sigma({0, 0, 0.091}, P));
+  Eigen::Matrix3d bad = P;
+  bad(1, 1) = 0;
+  EXPECT_TRUE(beyond_three_sigma(Eigen::Vector3d::Zero(), bad));
+  bad(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(beyond_three_sigma(Eigen::Vector3d::Zero(), bad));
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  const Eigen::Matrix3d L = (Eigen::Matrix3d() << 0.01, 0, 0, 0.004, 0.02, 0, -0.01, 0.005, 0.03).finished();
+  const Eigen::Matrix3d C = L * L.transpose();
+  int beyond = 0;
+  const int n = 400000;
+  for (int i = 0; i < n; ++i) beyond += beyond_three_sigma(L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), C);
+  const double per_axis = std::erfc(3.0 / std::sqrt(2.0));
+  // Correlated axes: between one axis' tail and the sum of the three (the union bound).
+  EXPECT_GT(static_cast<double>(beyond) / n, per_axis);
+  EXPECT_LT(static_cast<double>(beyond) / n, 3 * per_axis);
 }
 
 TEST(EvalAccuracyStage, MeasuredTicksOnlyByDefaultForCameras) {

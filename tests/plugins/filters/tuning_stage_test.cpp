@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -24,7 +25,7 @@ std::vector<TuningSample> cv_sequence(double q, double sigma, int n, unsigned se
   std::vector<TuningSample> s(n);
   for (int k = 0; k < n; ++k) {
     s[k].has_truth = true;
-    s[k].truth = p;
+    s[k].truth = s[k].true_frame_truth = p;
     s[k].measured = (k % 100) < 90;  // gaps of 10 ticks
     s[k].measurement = p + sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
     for (int i = 0; i < 3; ++i) {
@@ -139,6 +140,81 @@ TEST(Tuning, KalmanOnTheConstantAccelerationModelFindsTheTrueJerkDensity) {
   EXPECT_LT(r.best_point.rms, rcv.best_point.rms);
   g.jerk_psd.clear();
   EXPECT_THROW(tune_filter(c, seq, g), std::invalid_argument);
+}
+
+// choose_coast_bounds by hand: the cumulative share beyond three sigma over d <= D.
+TEST(CoastBounds, TheLongestCoastWithAtMostOnePercentBeyondThreeSigma) {
+  CoastStudy st;
+  st.dt = 0.1;
+  st.ticks = {100, 100, 0, 100, 100};
+  st.beyond = {0, 1, 0, 1, 5};
+  // The sigmas of duration d: 1 mm steps from d cm - 5 mm up (0.5 .. 9.4 cm for d = 1 .. 5).
+  st.sigmas.resize(5);
+  for (int d = 0; d < 5; ++d)
+    if (d != 2)
+      for (int i = 0; i < 100; ++i) st.sigmas[d].push_back(0.01 * (d + 1) - 0.005 + 0.0001 * i);
+  // d = 1: 0/100; 2: 1/200; 3: no ticks (skipped); 4: 2/300 = 0.67%; 5: 7/400 = 1.75% (too many).
+  CoastBounds b = choose_coast_bounds(st);
+  EXPECT_EQ(b.max_coast_ticks, 4);
+  EXPECT_DOUBLE_EQ(b.max_coast_s, 0.45);
+  // 300 sigmas up to d = 4; the 99th percentile, nearest rank, is the 297th: the 97th of d = 4.
+  EXPECT_DOUBLE_EQ(b.max_sigma_m, 0.04 - 0.005 + 0.0001 * 96);
+  EXPECT_EQ(b.ticks, 300u);
+  EXPECT_EQ(b.beyond, 2u);
+  EXPECT_DOUBLE_EQ(b.sigma_p99, b.max_sigma_m);
+  // The required accuracy caps it.
+  EXPECT_DOUBLE_EQ(choose_coast_bounds(st, 0.01, 0.02).max_sigma_m, 0.02);
+  EXPECT_DOUBLE_EQ(choose_coast_bounds(st, 0.01, 0.02).sigma_p99, b.sigma_p99);
+  // A looser rate takes all five; a stricter one stops after d = 1.
+  EXPECT_EQ(choose_coast_bounds(st, 0.02).max_coast_ticks, 5);
+  b = choose_coast_bounds(st, 0.004);
+  EXPECT_EQ(b.max_coast_ticks, 1);
+  EXPECT_DOUBLE_EQ(b.max_sigma_m, 0.005 + 0.0001 * 98);
+  // Beyond already at d = 1: no coasting at all.
+  st.beyond[0] = 2;
+  b = choose_coast_bounds(st);
+  EXPECT_EQ(b.max_coast_ticks, 0);
+  EXPECT_EQ(b.max_coast_s, 0.0);
+  EXPECT_EQ(b.max_sigma_m, 0.0);
+}
+
+// A sequence from the model itself, filtered with the true parameters: the coasting covariance is
+// consistent, so the share beyond three sigma stays near the Gaussian 0.81% (3 x 0.27%) at every
+// duration and the whole max_coast is kept. The same filter with a constant 5 cm bias in the
+// truth is beyond three sigma from the first coasting tick on: no coasting.
+TEST(CoastBounds, ConsistentCoastingKeepsTheWholeGapABiasedOneNone) {
+  auto seq = cv_sequence(0.1, 0.01, 6000, 21);
+  TrackFilterConfig c = base(FilterKind::kKalman);
+  c.accel_psd = 0.1;
+  c.max_coast = 30;
+  const CoastStudy st = study_coasting(c, seq, 100, 10);
+  ASSERT_EQ(st.ticks.size(), 30u);
+  std::uint64_t ticks = 0, beyond = 0;
+  for (std::size_t d = 0; d < st.ticks.size(); ++d) {
+    // 60 gaps of 31 ticks per phase (and the sequence's own gaps of 10): every duration is seen
+    // on about 600 gaps, and the first ten durations also in the natural gaps.
+    EXPECT_GE(st.ticks[d], 550u) << d + 1;
+    ASSERT_EQ(st.sigmas[d].size(), st.ticks[d]);
+    if (d > 0)
+      EXPECT_GT(*std::max_element(st.sigmas[d].begin(), st.sigmas[d].end()),
+                *std::max_element(st.sigmas[d - 1].begin(), st.sigmas[d - 1].end()))
+          << "the prediction's sigma grows";
+    ticks += st.ticks[d];
+    beyond += st.beyond[d];
+  }
+  const double rate = static_cast<double>(beyond) / static_cast<double>(ticks);
+  EXPECT_GT(rate, 0.002);
+  EXPECT_LT(rate, 0.0095);
+  const CoastBounds b = choose_coast_bounds(st);
+  EXPECT_EQ(b.max_coast_ticks, 30);
+  EXPECT_DOUBLE_EQ(b.max_coast_s, 30.5 / 30.0);
+  EXPECT_GT(b.max_sigma_m, *std::max_element(st.sigmas[0].begin(), st.sigmas[0].end()));
+  EXPECT_LE(b.max_sigma_m, *std::max_element(st.sigmas.back().begin(), st.sigmas.back().end()));
+  for (auto& s : seq) s.true_frame_truth += Eigen::Vector3d(0.05, 0, 0);
+  const CoastStudy biased = study_coasting(c, seq, 100, 10);
+  EXPECT_GT(biased.beyond[0], biased.ticks[0] / 2);
+  EXPECT_EQ(choose_coast_bounds(biased).max_coast_ticks, 0);
+  EXPECT_THROW(study_coasting(c, seq, 31, 10), std::invalid_argument);  // a period no longer than the gap
 }
 
 TEST(Tuning, RejectsAnEmptyGridAxis) {
