@@ -14,7 +14,5 @@ rgbdflow_add_component(plugins/calib)
 rgbdflow_add_component(plugins/dds)
 rgbdflow_add_component(cuda)
 rgbdflow_add_component(e2e)
-if(RGBDFLOW_BUILD_FUZZERS)
-  rgbdflow_add_component(fuzz)  # libFuzzer targets (clang; scripts/fuzz.sh)
-endif()
+rgbdflow_add_component(fuzz)  # libFuzzer targets (clang; scripts/fuzz.sh), or their corpus replay
 rgbdflow_add_component(view)
