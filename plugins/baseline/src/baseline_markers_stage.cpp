@@ -1,6 +1,7 @@
-// baseline.markers: markers.detect written "the obvious way" (a reference for the benchmarks):
-// every frame searched in full, one OpenCV call per step: cvtColor BGR2HSV, inRange, erode,
-// dilate (opening), dilate, erode (closing), connectedComponentsWithStats with OpenCV's default
+// baseline.markers: markers.detect written "the obvious way" (a reference for the benchmarks),
+// the stage running BaselineMarkers (rgbdflow/baseline/baseline_markers.hpp): every frame
+// searched in full, one OpenCV call per step: cvtColor BGR2HSV, inRange, erode, dilate
+// (opening), dilate, erode (closing), connectedComponentsWithStats with OpenCV's default
 // algorithm, then the same blob acceptance (area, fill, aspect), convex-hull centroid, 3D point
 // (markers::marker_from_blob), triangle selection and pose as markers.detect, through the
 // markers library. Differences from markers.detect: no search window (each frame is a full-frame
@@ -11,18 +12,14 @@
 //          close_kernel 3; hull_centroid true; min_area 12; max_area 40000; min_fill 0.35;
 //          max_aspect 3; tolerance 0.05; max_candidates 10 (as markers.detect)
 // Example: {"id": "markers_${camera}", "stage": "baseline.markers"}
-#include <rgbdflow/markers/marker_detector.hpp>
+#include <rgbdflow/baseline/baseline_markers.hpp>
 #include <rgbdflow/markers/marker_stage.hpp>
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/plugin.hpp>
 
-#include <opencv2/imgproc.hpp>
-
-#include <algorithm>
 #include <memory>
-#include <stdexcept>
+#include <optional>
 #include <string>
-#include <vector>
 
 namespace rgbdflow::baseline {
 namespace {
@@ -42,47 +39,20 @@ class BaselineMarkersStage final : public StageOf<markers::MarkerDetectorOptions
            });
   }
 
-  void configure(const Options& o, const StageContext&) override {
-    lo_ = cv::Scalar(o.range.h_min, o.range.s_min, o.range.v_min);
-    hi_ = cv::Scalar(o.range.h_max, o.range.s_max, o.range.v_max);
-    const int k = o.filter.kernel_size, c = o.filter.close_size;
-    if (k > 1) open_ = cv::getStructuringElement(cv::MORPH_RECT, {k, k});
-    if (c > 1) close_ = cv::getStructuringElement(cv::MORPH_RECT, {c, c});
-    options_ = o;
-  }
+  void configure(const Options& o, const StageContext&) override { search_.emplace(o); }
 
   void process(StageIO& io) override {
     const auto in = io.get(depth_);
     auto out = derived_message<PoseMeasurement>(in);
     if (!in || !in->valid || in->xyz.empty() || in->bgr.empty()) return io.emit(pose_, std::move(out));
-    cv::cvtColor(in->bgr, hsv_, cv::COLOR_BGR2HSV);
-    cv::inRange(hsv_, lo_, hi_, mask_);
-    if (!open_.empty()) {
-      cv::erode(mask_, tmp_, open_);
-      cv::dilate(tmp_, mask_, open_);
-    }
-    if (!close_.empty()) {
-      cv::dilate(mask_, tmp_, close_);
-      cv::erode(tmp_, mask_, close_);
-    }
-    const int n = cv::connectedComponentsWithStats(mask_, labels_, stats_, centroids_, 8, CV_32S);
-    detection_.blobs.clear();
-    markers::accepted_blobs(options_.filter, n, labels_, stats_, centroids_, {0, 0}, points_, hullpts_,
-                            detection_.blobs);
-    markers::fill_pose_measurement(markers::detect_from_blobs(options_, labels_, in->xyz, scratch_, detection_), *out);
+    markers::fill_pose_measurement(search_->detect(in->bgr, in->xyz), *out);
     io.emit(pose_, std::move(out));
   }
 
  private:
   Input<DepthFrame> depth_;
   Output<PoseMeasurement> pose_;
-  cv::Scalar lo_, hi_;
-  cv::Mat open_, close_;
-  Options options_;
-  cv::Mat hsv_, mask_, tmp_, labels_, stats_, centroids_;
-  markers::MarkerDetection detection_;
-  std::vector<float> scratch_;
-  std::vector<cv::Point> points_, hullpts_;
+  std::optional<BaselineMarkers> search_;
 };
 
 RGBDFLOW_REGISTER_STAGE(BaselineMarkersStage);
