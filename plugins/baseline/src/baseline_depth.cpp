@@ -192,8 +192,10 @@ void BaselineDepth::registration_maps(const cv::Mat& z) {
   map_x_.setTo(-1e4, mask_);  // outside the image: black border
 }
 
+// NEAREST, as depth.pipeline (which rounds floor(x + 0.5) where OpenCV rounds half to even: the
+// two differ only on exact ties).
 void BaselineDepth::remap(const cv::Mat& bgr, cv::Mat& colour) {
-  cv::remap(bgr, colour, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0, 0, 0));
+  cv::remap(bgr, colour, map_x_, map_y_, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0, 0, 0));
 }
 
 }  // namespace rgbdflow::baseline

@@ -5,14 +5,16 @@
 //   cv::compare masks, the correction polynomial by Clenshaw's recurrence in whole-frame cv::Mat
 //   arithmetic, the per-pixel temporal Kalman filter (temporal_filter.hpp: eqs. 4-6 with the gate)
 //   in whole-frame cv::Mat arithmetic, back-projection by cv::multiply + cv::merge, and colour
-//   registration with cv::remap INTER_LINEAR on maps computed in cv::Mat arithmetic.
+//   registration with cv::remap INTER_NEAREST (the nearest colour pixel, as depth.pipeline) on
+//   maps computed in cv::Mat arithmetic.
 // Differences from depth.pipeline (documented in docs/performance.md):
 //   - depth is computed in float per pixel rather than looked up in a table built in double:
 //     values differ by float rounding (about 1e-7 relative), so a value exactly at min_depth or
 //     max_depth may fall on the other side of the bound;
-//   - colour is sampled bilinearly (LINEAR) instead of NEAREST, so marker edges blend with
-//     their neighbours; pixels without depth are black here, while depth.pipeline registers
-//     colour into those within colour_hole_fill (3) px of valid depth along the row;
+//   - pixels without depth are black here, while depth.pipeline registers colour into those
+//     within colour_hole_fill (3) px of valid depth along the row; elsewhere the registered
+//     colour is depth.pipeline's (both take the nearest colour pixel; they can differ where a
+//     map lands within float rounding of a pixel boundary);
 //   - only Kinect raw disparity on the IR grid is supported (no TUM fixed-point depth).
 // Inputs:  frame  RgbdFrame   Kinect raw disparity on the IR grid and colour
 // Outputs: depth  DepthFrame  depth (m, 0 = invalid), xyz, bgr on the depth grid (valid = false

@@ -1,7 +1,9 @@
 // The baseline stages against hand-derived values and against the fast stages they stand in for
 // (depth.pipeline, markers.detect): depth from the disparity formula evaluated by hand in double,
-// the temporal filter's second update by hand, registration of a uniform colour, and the robot
-// pose of a hand-made frame with three markers.
+// the temporal filter's second update by hand, registration of a uniform colour and of a colour
+// image that names its own pixels (the nearest pixel of the projection by hand, and
+// depth.pipeline's colour but for its hole fill), and the robot pose of a hand-made frame with
+// three markers.
 #include "plugin_registry.hpp"
 
 #include <rgbdflow/messages.hpp>
@@ -12,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 
 namespace rgbdflow::testing {
 namespace {
@@ -106,6 +109,70 @@ TEST(BaselineDepth, UniformColourRegistersAsItselfAndNoDepthIsBlack) {
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 200), cv::Vec3b(40, 90, 200));
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(100, 500), cv::Vec3b(40, 90, 200));
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(210, 310), cv::Vec3b(0, 0, 0));
+}
+
+// Colour (b, g, r) = (u mod 256, v mod 256, 16 + u / 256 + 4 (v / 256)) names its pixel (u, v).
+cv::Vec3b pixel_colour(int u, int v) {
+  return cv::Vec3b(static_cast<std::uint8_t>(u & 255), static_cast<std::uint8_t>(v & 255),
+                   static_cast<std::uint8_t>(16 + (u >> 8) + 4 * (v >> 8)));
+}
+
+TEST(BaselineDepth, ColourIsTheNearestPixelOfTheProjectionAndDepthPipelinesButForTheHoleFill) {
+  CameraSpec cam = kinect();
+  cam.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  cam.ir_to_rgb.T = {0.025, -0.002, 0.004};
+  // A slanted surface about 0.9-3 m; one-pixel holes every 11th pixel of every 5th row (filled by
+  // depth.pipeline's colour_hole_fill of 3 px) and a 20 x 20 hole (its centre too far to fill).
+  cv::Mat raw(480, 640, CV_16UC1);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const bool hole = (v % 5 == 0 && u % 11 == 0) || (u >= 300 && u < 320 && v >= 200 && v < 220);
+      raw.at<std::uint16_t>(v, u) = hole ? KinectDisparityModel::kNoDisparity
+                                         : static_cast<std::uint16_t>(700 + u * 230 / 640 + (v % 7));
+    }
+  cv::Mat bgr(480, 640, CV_8UC3);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) bgr.at<cv::Vec3b>(v, u) = pixel_colour(u, v);
+  const auto rig = make_rig({cam});
+  StageRunner base(registry(), "baseline.depth", {{"temporal_filter", false}}, rig, 0);
+  StageRunner fast(registry(), "depth.pipeline", {{"temporal_filter", false}}, rig, 0);
+  const auto b = base.run<DepthFrame>(0, {raw_frame(raw, bgr)});
+  const auto f = fast.run<DepthFrame>(0, {raw_frame(raw, bgr)});
+  ASSERT_TRUE(b->valid);
+  ASSERT_FALSE(f->bgr.empty());
+  const KinectDisparityModel m;
+  const Eigen::Matrix3d& R = cam.ir_to_rgb.R;
+  const Eigen::Vector3d& T = cam.ir_to_rgb.T;
+  int checked = 0, inside = 0, filled = 0;
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const cv::Vec3b cb = b->bgr.at<cv::Vec3b>(v, u), cf = f->bgr.at<cv::Vec3b>(v, u);
+      const int kd = raw.at<std::uint16_t>(v, u);
+      if (kd == KinectDisparityModel::kNoDisparity) {
+        ASSERT_EQ(cb, cv::Vec3b(0, 0, 0)) << v << "," << u;  // no depth: black, no hole fill
+        if (cf != cv::Vec3b(0, 0, 0)) ++filled;
+        continue;
+      }
+      // The projection by hand in double: p' = R z (x/z, y/z, 1) + T, nearest RGB pixel.
+      const double z = m.baseline * m.focal / ((m.doff - kd) / 8.0);
+      ASSERT_GT(z, 0.8);
+      ASSERT_LT(z, 4.5);
+      const Eigen::Vector3d p =
+          R * Eigen::Vector3d((u - cam.ir.cx) / cam.ir.fx * z, (v - cam.ir.cy) / cam.ir.fy * z, z) + T;
+      const double x = cam.rgb.fx * p.x() / p.z() + cam.rgb.cx, y = cam.rgb.fy * p.y() / p.z() + cam.rgb.cy;
+      // Within float rounding of a boundary between two pixels: either may be taken.
+      const auto near_tie = [](double c) { return std::abs(c + 0.5 - std::round(c + 0.5)) < 2e-3; };
+      if (near_tie(x) || near_tie(y)) continue;
+      ++checked;
+      const int xi = static_cast<int>(std::floor(x + 0.5)), yi = static_cast<int>(std::floor(y + 0.5));
+      const bool in = xi >= 0 && xi < 640 && yi >= 0 && yi < 480;
+      inside += in;
+      ASSERT_EQ(cb, in ? pixel_colour(xi, yi) : cv::Vec3b(0, 0, 0)) << v << "," << u;
+      ASSERT_EQ(cb, cf) << v << "," << u;  // depth.pipeline's colour where there is depth
+    }
+  EXPECT_GT(checked, 290000);
+  EXPECT_GT(inside, 250000);
+  EXPECT_GT(filled, 5000);  // depth.pipeline fills the one-pixel holes (about 5,600)
 }
 
 TEST(BaselineMarkers, PoseOfThreeMarkersIsTheTriangleCentreAndMatchesMarkersDetect) {

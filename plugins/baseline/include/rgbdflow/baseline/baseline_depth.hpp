@@ -12,7 +12,8 @@
 //   back_project      xyz = z (ax, ay, 1) by cv::multiply + cv::merge
 //   registration_maps p' = R (z ray) + T projected with the RGB intrinsics (through the RGB
 //                     lens: OpenCV's model, camera_model.hpp) in cv::Mat arithmetic
-//   remap             cv::remap of the colour on those maps, black without depth
+//   remap             cv::remap INTER_NEAREST of the colour on those maps (the nearest colour
+//                     pixel, as depth.pipeline), black without depth
 // Only Kinect raw disparity on the IR grid is supported (no TUM fixed-point depth).
 #pragma once
 
