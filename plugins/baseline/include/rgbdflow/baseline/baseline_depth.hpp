@@ -45,6 +45,8 @@ class BaselineDepth {
   void registration_maps(const cv::Mat& depth);
   void remap(const cv::Mat& bgr, cv::Mat& colour);
 
+  const cv::Mat& map_x() const { return map_x_; }  // the maps of the last registration_maps()
+  const cv::Mat& map_y() const { return map_y_; }
   bool validity_on() const { return validity_; }
   bool correction_on() const { return correction_; }
   bool filter_on() const { return filter_; }

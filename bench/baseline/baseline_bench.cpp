@@ -1,0 +1,288 @@
+// The baseline's steps at 640 x 480, one thread (ms per camera-frame = reported time): each step
+// of baseline.depth (BaselineDepth) and baseline.markers (BaselineMarkers) on its own, in the
+// stage's order, and each stage whole. The depth frame, camera and correction are bench/depth's
+// (a slanted surface 1-4 m with 5 % holes, the 8th-degree correction of a lab camera, random
+// colour); the marker frame is bench/markers' (textured background, three markers, two
+// distractors). A few calls that the baseline does not make are timed beside the ones it does
+// (remap LINEAR, connectedComponentsWithStats with CCL_BBDT, morphologyEx OPEN), for the
+// comparison in docs/performance.md.
+#include <rgbdflow/baseline/baseline_depth.hpp>
+#include <rgbdflow/baseline/baseline_markers.hpp>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/imgproc.hpp>
+
+#include <random>
+
+namespace {
+
+using namespace rgbdflow;
+using rgbdflow::baseline::BaselineDepth;
+using rgbdflow::baseline::BaselineMarkers;
+
+// bench/depth's camera: a lab Kinect with a small rotation and an 8th-degree correction.
+CameraSpec kinect_camera() {
+  CameraSpec c;
+  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
+  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
+  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
+  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003, 0.001, 0, 0, 0, 0.0005};
+  return c;
+}
+
+// bench/depth's frames: a static scene with noise, a smooth surface 1-4 m, 5 % holes.
+cv::Mat raw_frame(int seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> jitter(-1, 1), hole(0, 19);
+  cv::Mat raw(480, 640, CV_16UC1);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u)
+      raw.at<std::uint16_t>(v, u) =
+          hole(rng) == 0 ? 2047 : static_cast<std::uint16_t>(700 + (u + v) * 300 / 1120 + jitter(rng));
+  return raw;
+}
+
+struct DepthFrames {
+  cv::Mat raw[2], bgr;
+  DepthFrames() {
+    cv::setNumThreads(1);
+    raw[0] = raw_frame(1);
+    raw[1] = raw_frame(2);
+    bgr.create(480, 640, CV_8UC3);
+    cv::randu(bgr, 0, 256);
+  }
+};
+const DepthFrames& depth_frames() {
+  static const DepthFrames f;
+  return f;
+}
+
+// bench/markers' frame.
+struct MarkerFrame {
+  cv::Mat colour, xyz;
+  MarkerFrame() {
+    cv::setNumThreads(1);
+    colour.create(480, 640, CV_8UC3);
+    cv::randu(colour, 0, 256);
+    cv::GaussianBlur(colour, colour, {0, 0}, 2);
+    const cv::Scalar yellow(0, 230, 240);
+    for (const cv::Point p :
+         {cv::Point(320, 240), cv::Point(263, 215), cv::Point(263, 265), cv::Point(500, 100), cv::Point(100, 400)})
+      cv::circle(colour, p, 6, yellow, cv::FILLED);
+    xyz.create(480, 640, CV_32FC3);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u)
+        xyz.at<cv::Vec3f>(v, u) = cv::Vec3f((u - 319.5f) * 2.5f / 525, (v - 239.5f) * 2.5f / 525, 2.5f);
+  }
+};
+const MarkerFrame& marker_frame() {
+  static const MarkerFrame f;
+  return f;
+}
+
+// baseline.depth's defaults (depth.pipeline's parameters).
+BaselineDepth make_depth() { return BaselineDepth(kinect_camera(), depth::DepthPipelineOptions{}); }
+
+// ---- baseline.depth, step by step --------------------------------------------------------------
+
+void BM_DepthToDepth(benchmark::State& st) {
+  BaselineDepth b = make_depth();
+  for (auto _ : st) b.to_depth(depth_frames().raw[0]);
+}
+BENCHMARK(BM_DepthToDepth)->Unit(benchmark::kMillisecond);
+
+void BM_DepthValidity(benchmark::State& st) {
+  BaselineDepth b = make_depth();
+  b.to_depth(depth_frames().raw[0]);
+  for (auto _ : st) b.validity();  // idempotent: the same masks each time
+}
+BENCHMARK(BM_DepthValidity)->Unit(benchmark::kMillisecond);
+
+// In place (z -= f(z)): the depth is made again, untimed, before each correction.
+void BM_DepthCorrection(benchmark::State& st) {
+  BaselineDepth b = make_depth();
+  for (auto _ : st) {
+    st.PauseTiming();
+    b.to_depth(depth_frames().raw[0]);
+    b.validity();
+    st.ResumeTiming();
+    b.correct();
+  }
+}
+BENCHMARK(BM_DepthCorrection)->Unit(benchmark::kMillisecond);
+
+void BM_DepthMaskInvalid(benchmark::State& st) {
+  BaselineDepth b = make_depth();
+  b.to_depth(depth_frames().raw[0]);
+  b.validity();
+  b.correct();
+  for (auto _ : st) b.mask_invalid();  // idempotent
+}
+BENCHMARK(BM_DepthMaskInvalid)->Unit(benchmark::kMillisecond);
+
+// The filter on alternate frames (its state carried over), the depth made untimed before each.
+void BM_DepthTemporalFilter(benchmark::State& st) {
+  BaselineDepth b = make_depth();
+  cv::Mat depth;
+  int k = 0;
+  for (auto _ : st) {
+    st.PauseTiming();
+    b.to_depth(depth_frames().raw[k++ & 1]);
+    b.validity();
+    b.correct();
+    b.mask_invalid();
+    st.ResumeTiming();
+    b.filter(depth);
+    benchmark::DoNotOptimize(depth.data);
+  }
+}
+BENCHMARK(BM_DepthTemporalFilter)->Unit(benchmark::kMillisecond);
+
+struct FilteredDepth {
+  BaselineDepth b = make_depth();
+  cv::Mat depth, xyz, colour;
+  FilteredDepth() { b.process(depth_frames().raw[0], depth_frames().bgr, depth, xyz, colour); }
+};
+
+void BM_DepthBackProject(benchmark::State& st) {
+  FilteredDepth f;
+  for (auto _ : st) {
+    f.b.back_project(f.depth, f.xyz);
+    benchmark::DoNotOptimize(f.xyz.data);
+  }
+}
+BENCHMARK(BM_DepthBackProject)->Unit(benchmark::kMillisecond);
+
+void BM_DepthRegistrationMaps(benchmark::State& st) {
+  FilteredDepth f;
+  for (auto _ : st) f.b.registration_maps(f.depth);
+}
+BENCHMARK(BM_DepthRegistrationMaps)->Unit(benchmark::kMillisecond);
+
+void BM_DepthRemapNearest(benchmark::State& st) {
+  FilteredDepth f;
+  for (auto _ : st) {
+    f.b.remap(depth_frames().bgr, f.colour);
+    benchmark::DoNotOptimize(f.colour.data);
+  }
+}
+BENCHMARK(BM_DepthRemapNearest)->Unit(benchmark::kMillisecond);
+
+// Not a baseline step: what the remap cost with INTER_LINEAR (the baseline's choice before).
+void BM_DepthRemapLinear(benchmark::State& st) {
+  FilteredDepth f;
+  for (auto _ : st) {
+    cv::remap(depth_frames().bgr, f.colour, f.b.map_x(), f.b.map_y(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+              cv::Scalar(0, 0, 0));
+    benchmark::DoNotOptimize(f.colour.data);
+  }
+}
+BENCHMARK(BM_DepthRemapLinear)->Unit(benchmark::kMillisecond);
+
+void BM_DepthWhole(benchmark::State& st) {
+  BaselineDepth b = make_depth();
+  cv::Mat depth, xyz, colour;
+  int k = 0;
+  for (auto _ : st) {
+    b.process(depth_frames().raw[k++ & 1], depth_frames().bgr, depth, xyz, colour);
+    benchmark::DoNotOptimize(colour.data);
+  }
+}
+BENCHMARK(BM_DepthWhole)->Unit(benchmark::kMillisecond);
+
+// ---- baseline.markers, step by step ------------------------------------------------------------
+
+void BM_MarkersThreshold(benchmark::State& st) {
+  BaselineMarkers m({});
+  for (auto _ : st) m.threshold(marker_frame().colour);
+}
+BENCHMARK(BM_MarkersThreshold)->Unit(benchmark::kMillisecond);
+
+// erode + dilate read the threshold's mask and write it back: the threshold is made again,
+// untimed, before each (as for the closing and the components).
+void BM_MarkersOpening(benchmark::State& st) {
+  BaselineMarkers m({});
+  for (auto _ : st) {
+    st.PauseTiming();
+    m.threshold(marker_frame().colour);
+    st.ResumeTiming();
+    m.open();
+  }
+}
+BENCHMARK(BM_MarkersOpening)->Unit(benchmark::kMillisecond);
+
+void BM_MarkersClosing(benchmark::State& st) {
+  BaselineMarkers m({});
+  for (auto _ : st) {
+    st.PauseTiming();
+    m.threshold(marker_frame().colour);
+    m.open();
+    st.ResumeTiming();
+    m.close();
+  }
+}
+BENCHMARK(BM_MarkersClosing)->Unit(benchmark::kMillisecond);
+
+BaselineMarkers filtered_mask() {
+  BaselineMarkers m({});
+  m.threshold(marker_frame().colour);
+  m.open();
+  m.close();
+  return m;
+}
+
+void BM_MarkersComponents(benchmark::State& st) {
+  BaselineMarkers m = filtered_mask();
+  for (auto _ : st) benchmark::DoNotOptimize(m.components());
+}
+BENCHMARK(BM_MarkersComponents)->Unit(benchmark::kMillisecond);
+
+// Not a baseline step: the same components with CCL_BBDT (markers.detect's choice) and the
+// opening as one morphologyEx call.
+void BM_MarkersComponentsBbdt(benchmark::State& st) {
+  const BaselineMarkers m = filtered_mask();
+  cv::Mat labels, stats, centroids;
+  for (auto _ : st)
+    benchmark::DoNotOptimize(
+        cv::connectedComponentsWithStats(m.mask(), labels, stats, centroids, 8, CV_32S, cv::CCL_BBDT));
+}
+BENCHMARK(BM_MarkersComponentsBbdt)->Unit(benchmark::kMillisecond);
+
+void BM_MarkersMorphologyExOpen(benchmark::State& st) {
+  BaselineMarkers m({});
+  m.threshold(marker_frame().colour);
+  const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, {3, 3});
+  cv::Mat out;
+  for (auto _ : st) cv::morphologyEx(m.mask(), out, cv::MORPH_OPEN, k);
+}
+BENCHMARK(BM_MarkersMorphologyExOpen)->Unit(benchmark::kMillisecond);
+
+void BM_MarkersBlobs(benchmark::State& st) {
+  BaselineMarkers m = filtered_mask();
+  const int n = m.components();
+  for (auto _ : st) m.blobs(n);
+}
+BENCHMARK(BM_MarkersBlobs)->Unit(benchmark::kMillisecond);
+
+void BM_MarkersPose(benchmark::State& st) {
+  BaselineMarkers m = filtered_mask();
+  m.blobs(m.components());
+  for (auto _ : st) {
+    // detect_from_blobs reads the accepted blobs and leaves them as they were.
+    benchmark::DoNotOptimize(m.pose(marker_frame().xyz).pose.valid);
+  }
+  st.counters["valid"] = m.pose(marker_frame().xyz).pose.valid;
+}
+BENCHMARK(BM_MarkersPose)->Unit(benchmark::kMillisecond);
+
+void BM_MarkersWhole(benchmark::State& st) {
+  BaselineMarkers m({});
+  for (auto _ : st) benchmark::DoNotOptimize(m.detect(marker_frame().colour, marker_frame().xyz).pose.valid);
+  st.counters["valid"] = m.detect(marker_frame().colour, marker_frame().xyz).pose.valid;
+}
+BENCHMARK(BM_MarkersWhole)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
