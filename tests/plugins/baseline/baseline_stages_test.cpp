@@ -15,6 +15,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace rgbdflow::testing {
 namespace {
@@ -77,6 +78,36 @@ TEST(BaselineDepth, DepthIsTheDisparityFormulaAndXyzMatchesThePipeline) {
   EXPECT_GT(valid, 100000);
   EXPECT_LT(disagree, valid / 2);  // float formula vs double table: mostly bit-identical
   EXPECT_EQ(b->xyz.at<cv::Vec3f>(0, 0), cv::Vec3f(0, 0, 0));
+}
+
+TEST(BaselineDepth, CorrectionIsTheChebyshevSeriesByHandAndMatchesThePipeline) {
+  CameraSpec cam = kinect();
+  cam.correction.coefficients = {0.04, 0.05, 0.01, -0.003, 0.001, 0, 0, 0, 0.0005};  // bench/depth's
+  cv::Mat raw(480, 640, CV_16UC1);
+  cv::randu(raw, 600, 1020);  // about 0.9-4.4 m
+  const auto rig = make_rig({cam});
+  StageRunner base(registry(), "baseline.depth", {{"temporal_filter", false}, {"registration", false}}, rig, 0);
+  StageRunner fast(registry(), "depth.pipeline", {{"temporal_filter", false}, {"registration", false}}, rig, 0);
+  const auto b = base.run<DepthFrame>(0, {raw_frame(raw, cv::Mat())});
+  const auto f = fast.run<DepthFrame>(0, {raw_frame(raw, cv::Mat())});
+  ASSERT_TRUE(b->valid);
+  const KinectDisparityModel m;
+  const std::vector<double>& c = cam.correction.coefficients;
+  int checked = 0;
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const int kd = raw.at<std::uint16_t>(v, u);
+      const double z = m.baseline * m.focal / ((m.doff - kd) / 8.0);
+      if (z < 0.8 + 1e-4 || z > 4.5 - 1e-4) continue;
+      // f(z) = sum c_i T_i(t), T_i(t) = cos(i acos t), t = (2 z - 5.3) / 3.7.
+      const double t = (2 * z - 5.3) / 3.7;
+      double fz = 0;
+      for (std::size_t i = 0; i < c.size(); ++i) fz += c[i] * std::cos(static_cast<double>(i) * std::acos(t));
+      ASSERT_NEAR(b->depth.at<float>(v, u), z - fz, 2e-6 * z) << v << "," << u;
+      ASSERT_NEAR(b->depth.at<float>(v, u), f->depth.at<float>(v, u), 2e-6 * z) << v << "," << u;
+      ++checked;
+    }
+  EXPECT_GT(checked, 250000);
 }
 
 TEST(BaselineDepth, SecondFilterUpdateIsTheHandComputedKalmanStep) {
