@@ -86,40 +86,13 @@ BaselineDepth make_depth() { return BaselineDepth(kinect_camera(), depth::DepthP
 
 // ---- baseline.depth, step by step --------------------------------------------------------------
 
+// Raw -> corrected metres: the 2048-entry table (validity and correction in it), one lookup per
+// pixel.
 void BM_DepthToDepth(benchmark::State& st) {
   BaselineDepth b = make_depth();
   for (auto _ : st) b.to_depth(depth_frames().raw[0]);
 }
 BENCHMARK(BM_DepthToDepth)->Unit(benchmark::kMillisecond);
-
-void BM_DepthValidity(benchmark::State& st) {
-  BaselineDepth b = make_depth();
-  b.to_depth(depth_frames().raw[0]);
-  for (auto _ : st) b.validity();  // idempotent: the same masks each time
-}
-BENCHMARK(BM_DepthValidity)->Unit(benchmark::kMillisecond);
-
-// In place (z -= f(z)): the depth is made again, untimed, before each correction.
-void BM_DepthCorrection(benchmark::State& st) {
-  BaselineDepth b = make_depth();
-  for (auto _ : st) {
-    st.PauseTiming();
-    b.to_depth(depth_frames().raw[0]);
-    b.validity();
-    st.ResumeTiming();
-    b.correct();
-  }
-}
-BENCHMARK(BM_DepthCorrection)->Unit(benchmark::kMillisecond);
-
-void BM_DepthMaskInvalid(benchmark::State& st) {
-  BaselineDepth b = make_depth();
-  b.to_depth(depth_frames().raw[0]);
-  b.validity();
-  b.correct();
-  for (auto _ : st) b.mask_invalid();  // idempotent
-}
-BENCHMARK(BM_DepthMaskInvalid)->Unit(benchmark::kMillisecond);
 
 // The filter on alternate frames (its state carried over), the depth made untimed before each.
 void BM_DepthTemporalFilter(benchmark::State& st) {
@@ -129,9 +102,6 @@ void BM_DepthTemporalFilter(benchmark::State& st) {
   for (auto _ : st) {
     st.PauseTiming();
     b.to_depth(depth_frames().raw[k++ & 1]);
-    b.validity();
-    b.correct();
-    b.mask_invalid();
     st.ResumeTiming();
     b.filter(depth);
     benchmark::DoNotOptimize(depth.data);

@@ -1,20 +1,19 @@
-// baseline.depth: the per-camera depth chain of depth.pipeline written "the obvious way", one
-// OpenCV call per step over the whole frame (a reference for the benchmarks, not for use): the
-// stage runs BaselineDepth (rgbdflow/baseline/baseline_depth.hpp, which lists the steps):
-//   raw -> float (convertTo), depth = b f / ((doff - raw) / 8) (cv::divide), validity by
-//   cv::compare masks, the correction polynomial by Clenshaw's recurrence in whole-frame cv::Mat
-//   arithmetic, the per-pixel temporal Kalman filter (temporal_filter.hpp: eqs. 4-6 with the gate)
-//   in whole-frame cv::Mat arithmetic, back-projection by cv::multiply + cv::merge, and colour
-//   registration with cv::remap INTER_NEAREST (the nearest colour pixel, as depth.pipeline) on
-//   maps computed in cv::Mat arithmetic.
+// baseline.depth: the per-camera depth chain of depth.pipeline written "the obvious way" (a
+// reference for the benchmarks, not for use): one OpenCV call per step where OpenCV has one, the
+// obvious plain loop where it has none. The stage runs BaselineDepth
+// (rgbdflow/baseline/baseline_depth.hpp, which lists the steps): raw -> corrected metres by a
+// 2048-entry table built once in double (disparity formula, validity bounds, correction
+// polynomial), the per-pixel temporal Kalman filter (temporal_filter.hpp: eqs. 4-6 with the gate)
+// as a naive per-pixel loop, back-projection by cv::multiply + cv::merge, and colour registration
+// with cv::remap INTER_NEAREST (the nearest colour pixel, as depth.pipeline) on maps computed by
+// a naive per-pixel loop.
 // Differences from depth.pipeline (documented in docs/performance.md):
-//   - depth is computed in float per pixel rather than looked up in a table built in double:
-//     values differ by float rounding (about 1e-7 relative), so a value exactly at min_depth or
-//     max_depth may fall on the other side of the bound;
 //   - pixels without depth are black here, while depth.pipeline registers colour into those
 //     within colour_hole_fill (3) px of valid depth along the row; elsewhere the registered
 //     colour is depth.pipeline's (both take the nearest colour pixel; they can differ where a
-//     map lands within float rounding of a pixel boundary);
+//     map lands within float rounding of a pixel boundary: the maps here are computed in double);
+//   - the filter's arithmetic is written out as the equations read (r = c m m m m, K = P- / s),
+//     so filtered depth differs from depth.pipeline's by float rounding (about 1e-7 relative);
 //   - only Kinect raw disparity on the IR grid is supported (no TUM fixed-point depth).
 // Inputs:  frame  RgbdFrame   Kinect raw disparity on the IR grid and colour
 // Outputs: depth  DepthFrame  depth (m, 0 = invalid), xyz, bgr on the depth grid (valid = false

@@ -1,6 +1,7 @@
 // The baseline stages against hand-derived values and against the fast stages they stand in for
 // (depth.pipeline, markers.detect): depth from the disparity formula evaluated by hand in double,
-// the temporal filter's second update by hand, registration of a uniform colour and of a colour
+// the correction by the Chebyshev series by hand, the temporal filter's second update by hand and
+// its output over noisy frames against depth.pipeline's filter, registration of a uniform colour and of a colour
 // image that names its own pixels (the nearest pixel of the projection by hand, and
 // depth.pipeline's colour but for its hole fill), and the robot pose of a hand-made frame with
 // three markers.
@@ -69,14 +70,14 @@ TEST(BaselineDepth, DepthIsTheDisparityFormulaAndXyzMatchesThePipeline) {
         continue;
       }
       ++valid;
-      ASSERT_NEAR(zb, z, 1e-6 * z) << v << "," << u;
+      ASSERT_NEAR(zb, z, 1e-7 * z) << v << "," << u;  // the double value rounded to float
       const float zf = f->depth.at<float>(v, u);
       if (zf != zb) ++disagree;
       const cv::Vec3f pb = b->xyz.at<cv::Vec3f>(v, u), pf = f->xyz.at<cv::Vec3f>(v, u);
       for (int i = 0; i < 3; ++i) ASSERT_NEAR(pb[i], pf[i], 1e-5) << v << "," << u;
     }
   EXPECT_GT(valid, 100000);
-  EXPECT_LT(disagree, valid / 2);  // float formula vs double table: mostly bit-identical
+  EXPECT_EQ(disagree, 0);  // both tables are built in double from the same formula
   EXPECT_EQ(b->xyz.at<cv::Vec3f>(0, 0), cv::Vec3f(0, 0, 0));
 }
 
@@ -103,8 +104,8 @@ TEST(BaselineDepth, CorrectionIsTheChebyshevSeriesByHandAndMatchesThePipeline) {
       const double t = (2 * z - 5.3) / 3.7;
       double fz = 0;
       for (std::size_t i = 0; i < c.size(); ++i) fz += c[i] * std::cos(static_cast<double>(i) * std::acos(t));
-      ASSERT_NEAR(b->depth.at<float>(v, u), z - fz, 2e-6 * z) << v << "," << u;
-      ASSERT_NEAR(b->depth.at<float>(v, u), f->depth.at<float>(v, u), 2e-6 * z) << v << "," << u;
+      ASSERT_NEAR(b->depth.at<float>(v, u), z - fz, 1e-7 * z) << v << "," << u;  // double, rounded once
+      ASSERT_EQ(b->depth.at<float>(v, u), f->depth.at<float>(v, u)) << v << "," << u;
       ++checked;
     }
   EXPECT_GT(checked, 250000);
@@ -126,8 +127,39 @@ TEST(BaselineDepth, SecondFilterUpdateIsTheHandComputedKalmanStep) {
   const double k = pp / (pp + r2);                  // eq. 4
   const double z = m1 + k * (m2 - m1);              // eq. 5
   ASSERT_LE((m2 - m1) * (m2 - m1), 9 * (pp + r2));  // inside the 3-sigma gate
-  EXPECT_NEAR(out->depth.at<float>(100, 100), z, 2e-6 * z);
-  EXPECT_NEAR(out->depth.at<float>(479, 639), z, 2e-6 * z);
+  EXPECT_NEAR(out->depth.at<float>(100, 100), z, 2e-7 * z);
+  EXPECT_NEAR(out->depth.at<float>(479, 639), z, 2e-7 * z);
+}
+
+TEST(BaselineDepth, FilterOverNoisyFramesMatchesDepthPipelinesFilter) {
+  // Five frames of a surface 1-4 m with +-1 level noise (inside the gate), 5 % holes that move,
+  // and a block that jumps 40 levels on frame 3 (outside the gate: reset).
+  const auto rig = make_rig({kinect()});
+  StageRunner base(registry(), "baseline.depth", {{"registration", false}}, rig, 0);
+  StageRunner fast(registry(), "depth.pipeline", {{"registration", false}}, rig, 0);
+  cv::RNG rng(7);
+  for (int k = 0; k < 5; ++k) {
+    cv::Mat raw(480, 640, CV_16UC1);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u) {
+        int level = 700 + (u + v) * 300 / 1120 + rng.uniform(-1, 2);
+        if (k == 3 && u < 100 && v < 100) level -= 40;
+        raw.at<std::uint16_t>(v, u) =
+            rng.uniform(0, 20) == 0 ? KinectDisparityModel::kNoDisparity : static_cast<std::uint16_t>(level);
+      }
+    const auto b = base.run<DepthFrame>(k, {raw_frame(raw, cv::Mat())});
+    const auto f = fast.run<DepthFrame>(k, {raw_frame(raw, cv::Mat())});
+    ASSERT_TRUE(b->valid);
+    int smoothed = 0;
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u) {
+        const float zb = b->depth.at<float>(v, u), zf = f->depth.at<float>(v, u);
+        ASSERT_NEAR(zb, zf, 3e-7 * zf) << k << ": " << v << "," << u;
+        ASSERT_EQ(zb == 0.0f, zf == 0.0f) << k << ": " << v << "," << u;
+        if (zb != 0.0f && zb != KinectDisparityModel().depth(raw.at<std::uint16_t>(v, u))) ++smoothed;
+      }
+    if (k > 0) EXPECT_GT(smoothed, 200000) << k;  // most pixels are filtered, not reset
+  }
 }
 
 TEST(BaselineDepth, UniformColourRegistersAsItselfAndNoDepthIsBlack) {
