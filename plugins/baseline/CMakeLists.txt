@@ -1,5 +1,6 @@
 # The baseline (plugin rgbdflow-baseline): the per-camera depth and marker work written "the
-# obvious way", one OpenCV call per step over the whole frame. They exist to be measured against
+# obvious way", one OpenCV call per step over the whole frame where OpenCV has one, a plain loop
+# where it has none (the project's normal flags, no target_clones). They exist to be measured against
 # depth.pipeline and markers.detect (bench/pipeline, bench/baseline, docs/performance.md); the
 # graph graphs/five_kinect_baseline.json swaps them in.
 # rgbdflow_baseline_algo: the steps (BaselineDepth, BaselineMarkers), a plain library that the

@@ -41,7 +41,8 @@ namespace {
 class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
  public:
   void declare(StageSpec<depth::PipelineStageOptions>& s) override {
-    s.stage("baseline.depth", "depth.pipeline done with one OpenCV call per step (benchmark baseline)");
+    s.stage("baseline.depth",
+            "depth.pipeline done the obvious way: OpenCV calls, plain loops where none (benchmark baseline)");
     s.input(frame_, "frame", "raw Kinect disparity on the IR grid and colour");
     s.output(depth_, "depth", "depth (m), xyz and colour on the depth grid");
     depth::declare_depth_chain_params(s);
