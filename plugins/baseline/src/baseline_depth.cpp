@@ -143,15 +143,9 @@ void BaselineDepth::registration_maps(const cv::Mat& depth) {
       const double py = R(1, 0) * x + R(1, 1) * y + R(1, 2) * z + T(1);
       const double pz = R(2, 0) * x + R(2, 1) * y + R(2, 2) * z + T(2);
       if (pz <= 1e-6) continue;
-      double nx = px / pz, ny = py / pz;
-      if (distorted) {
-        const double r2 = nx * nx + ny * ny;
-        const double radial = 1.0 + r2 * (dist.k1 + r2 * (dist.k2 + r2 * dist.k3));
-        const double xd = nx * radial + 2.0 * dist.p1 * nx * ny + dist.p2 * (r2 + 2.0 * nx * nx);
-        const double yd = ny * radial + dist.p1 * (r2 + 2.0 * ny * ny) + 2.0 * dist.p2 * nx * ny;
-        nx = xd;
-        ny = yd;
-      }
+      Eigen::Vector2d n(px / pz, py / pz);
+      if (distorted) n = dist.distort(n);
+      const double nx = n.x(), ny = n.y();
       mx = static_cast<float>(cam_.rgb.fx * nx + cam_.rgb.cx);
       my = static_cast<float>(cam_.rgb.fy * ny + cam_.rgb.cy);
     }
