@@ -1,13 +1,13 @@
 # Tests of plugins/dds: conversions and the stamp synchroniser on their own, the stages through
 # the built plugin on loopback, and an independent decoder (npm @foxglove/rosmsg2-serialization)
-# for the bytes of a published fused pose. Each test process uses a domain id and topic prefix of
+# for the bytes of a published fused pose and /tf_static message. Each test process uses a domain id and topic prefix of
 # its own (dds_test_util.hpp), so CTest may run them in parallel.
 if(TARGET rgbdflow-dds)
   rgbdflow_add_test(dds_convert_test SOURCES convert_test.cpp sync_test.cpp LIBS rgbdflow_dds)
   rgbdflow_add_test(dds_stage_test SOURCES dds_stage_test.cpp LIBS rgbdflow_dds rgbdflow_core GTest::gmock)
   add_dependencies(dds_stage_test rgbdflow-dds)
 
-  # The bytes of a PoseWithCovarianceStamped published by dds.publish_pose, decoded by node.
+  # The bytes of a PoseWithCovarianceStamped and the TFMessage published by dds.publish_pose, decoded by node.
   add_executable(dds_capture_pose capture_pose.cpp)
   target_link_libraries(dds_capture_pose PRIVATE rgbdflow_dds rgbdflow_core)
   target_include_directories(dds_capture_pose PRIVATE "${PROJECT_SOURCE_DIR}/tests/support")

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # ctest dds.decode_pose_foxglove: CAPTURE_EXE SOURCE_DIR WORK_DIR
-# Publishes a fused pose through dds.publish_pose and captures its bytes (CAPTURE_EXE), then decodes
+# Publishes a fused pose through dds.publish_pose and captures its bytes and those of the rig's
+# /tf_static message (CAPTURE_EXE), then decodes
 # them with the npm packages pinned in SOURCE_DIR/package-lock.json (installed into WORK_DIR with
 # `npm ci` on first use) and compares every value (decode_pose.mjs). Skips (exit 77) with a message
 # when node, npm or the packages are not available (offline, no cache).
@@ -23,4 +24,4 @@ if ! cmp -s "$src/package-lock.json" "$work/node_modules/.rgbdflow-installed" 2>
 fi
 
 "$capture" "$work/out"
-node "$work/decode_pose.mjs" "$work/out/pose.cdr" "$work/out/expected.json"
+node "$work/decode_pose.mjs" "$work/out/pose.cdr" "$work/out/tf_static.cdr" "$work/out/expected.json"
