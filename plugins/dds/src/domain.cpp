@@ -13,6 +13,7 @@
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 namespace rgbdflow::dds {
 
@@ -32,12 +33,36 @@ std::string trimmed(const char* text, std::size_t size) {
   return s;
 }
 
+// Cyclone's "deserialization TOPIC/TYPE failed" warnings, per topic (domain.hpp). Not per domain:
+// Cyclone 0.10 logs them with domid 0 whatever the domain.
+std::mutex failures_mutex;
+std::map<std::string, std::uint64_t>& failures() {
+  static std::map<std::string, std::uint64_t> m;
+  return m;
+}
+
+// "...: deserialization rt/a/k0/estimate/rgbdflow_msgs::msg::dds_::CameraEstimate_ failed (...)":
+// the topic is what precedes the last '/' (type names have no '/', topic names do).
+void count_deserialization_failure(const std::string& msg) {
+  static constexpr std::string_view kStart = ": deserialization ", kEnd = " failed";
+  const auto at = msg.find(kStart);
+  if (at == std::string::npos) return;
+  const auto from = at + kStart.size();
+  const auto end = msg.find(kEnd, from);
+  if (end == std::string::npos) return;
+  const auto slash = msg.rfind('/', end);
+  if (slash == std::string::npos || slash < from) return;
+  std::lock_guard lock(failures_mutex);
+  ++failures()[msg.substr(from, slash - from)];
+}
+
 void log_to_spdlog(void*, const dds_log_data_t* d) {
   const std::string msg = trimmed(d->message, d->size);
   {
     std::lock_guard lock(capture_mutex);
     if (capture && (d->priority & (DDS_LC_FATAL | DDS_LC_ERROR | DDS_LC_WARNING))) capture->messages.push_back(msg);
   }
+  if (d->priority & DDS_LC_WARNING) count_deserialization_failure(msg);
   if (d->priority & (DDS_LC_FATAL | DDS_LC_ERROR))
     spdlog::error("cyclonedds: {}", msg);
   else if (d->priority & DDS_LC_WARNING)
@@ -92,6 +117,12 @@ std::map<std::uint32_t, std::weak_ptr<Domain>>& registry() {
 void install_log_sink() {
   static std::once_flag once;
   std::call_once(once, [] { dds_set_log_sink(log_to_spdlog, nullptr); });
+}
+
+std::uint64_t deserialization_failures(const std::string& topic) {
+  std::lock_guard lock(failures_mutex);
+  const auto it = failures().find(topic);
+  return it == failures().end() ? 0 : it->second;
 }
 
 std::string retcode_text(dds_return_t rc) { return fmt::format("{} ({})", dds_strretcode(rc), rc); }

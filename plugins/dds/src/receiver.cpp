@@ -23,7 +23,9 @@ EstimateReceiver::EstimateReceiver(const TransportOptions& transport, std::vecto
   for (std::size_t c = 0; c < topics.size(); ++c) {
     readers_.push_back(std::make_unique<Reader<CameraEstimateMsg>>(participant_, topics[c], qos));
     waitset_.attach(*readers_.back());
+    malformed_before_.push_back(deserialization_failures(topics[c]));
   }
+  topic_names_ = std::move(topics);
   created_ = now();
 }
 
@@ -58,6 +60,14 @@ void EstimateReceiver::drain(double t) {
       const std::uint64_t tick = e.tick;
       sync_.add(c, stamp, tick, std::move(e), t);
     });
+    const std::uint64_t malformed = deserialization_failures(topic_names_[c]) - malformed_before_[c];
+    if (malformed > k.malformed) {
+      if (k.malformed == 0)
+        spdlog::warn("dds: topic {}: a sample that is not a valid {} (Cyclone could not deserialise it); dropped "
+                     "(counted)",
+                     r.topic(), TopicType<CameraEstimateMsg>::descriptor().m_typename);
+      k.malformed = malformed;
+    }
     const EndpointStatus s = r.status();
     k.matched = s.matched;
     if (s.incompatible > k.wrong_type + k.incompatible_qos) {
@@ -116,9 +126,9 @@ std::vector<std::string> EstimateReceiver::summary() const {
     const TopicCounts& t = topics_[c];
     lines.push_back(fmt::format(
         "camera {}: received {}, used {}, late {}, missing {}, duplicates {}, rejoined {}, lost {}, wrong camera {}, "
-        "wrong type {}, incompatible qos {}",
+        "wrong type {}, incompatible qos {}, malformed {}",
         ids_[c], k.received, k.used, k.late, k.missing, k.duplicates, k.rejoined, k.lost, t.wrong_camera, t.wrong_type,
-        t.incompatible_qos));
+        t.incompatible_qos, t.malformed));
   }
   return lines;
 }

@@ -6,6 +6,12 @@ if(TARGET rgbdflow-dds)
   rgbdflow_add_test(dds_convert_test SOURCES convert_test.cpp sync_test.cpp LIBS rgbdflow_dds)
   rgbdflow_add_test(dds_stage_test SOURCES dds_stage_test.cpp LIBS rgbdflow_dds rgbdflow_core GTest::gmock)
   add_dependencies(dds_stage_test rgbdflow-dds)
+  # Another process that writes malformed CameraEstimate_ samples between valid ones (dds_stage_test).
+  add_executable(dds_malformed_writer malformed_writer.cpp)
+  target_link_libraries(dds_malformed_writer PRIVATE rgbdflow_dds)
+  rgbdflow_warnings(dds_malformed_writer)
+  add_dependencies(dds_stage_test dds_malformed_writer)
+  target_compile_definitions(dds_stage_test PRIVATE RGBDFLOW_MALFORMED_WRITER="$<TARGET_FILE:dds_malformed_writer>")
 
   # The bytes of a PoseWithCovarianceStamped and the TFMessage published by dds.publish_pose, decoded by node.
   add_executable(dds_capture_pose capture_pose.cpp)

@@ -11,7 +11,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <spawn.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 
 #include <chrono>
 #include <thread>
@@ -201,6 +203,39 @@ TEST(DdsReceiver, SamplesOfAnotherCameraAreDropped) {
   dds::EstimateReceiver::Sync::Group g;
   EXPECT_EQ(r.next(g), dds::EstimateReceiver::Result::kEnded);
   EXPECT_EQ(r.topic_counts()[0].wrong_camera, 1u);
+}
+
+// A malformed sample (bytes that are not a CDR encoding of CameraEstimate_, from a writer in
+// another process: dds_malformed_writer) between three valid ones: Cyclone drops it while
+// deserialising, before any take; the receiver counts it from Cyclone's warning, and the valid
+// samples around it are all used, with no crash and no hang.
+TEST(DdsReceiver, MalformedSampleIsCountedAndTheValidOnesAroundItUsed) {
+  dds::ReceiverOptions ro;
+  ro.first_sample_timeout_s = 20;
+  ro.idle_timeout_s = 1.0;
+  ro.sync.deadline_s = 0.2;
+  dds::EstimateReceiver r(options(), {topic("k0")}, {"k0"}, dds::Qos{}, ro);
+  std::string exe = RGBDFLOW_MALFORMED_WRITER, domain = std::to_string(test_domain()), name = topic("k0"), cam = "k0";
+  char* argv[] = {exe.data(), domain.data(), name.data(), cam.data(), nullptr};
+  pid_t child = 0;
+  ASSERT_EQ(::posix_spawn(&child, RGBDFLOW_MALFORMED_WRITER, nullptr, nullptr, argv, environ), 0);
+  std::vector<double> stamps;
+  dds::EstimateReceiver::Sync::Group g;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (r.next(g) == dds::EstimateReceiver::Result::kGroup) {
+    ASSERT_TRUE(g.samples[0]);
+    stamps.push_back(g.stamp);
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(25));
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0) << "dds_malformed_writer failed (2: its writers were not matched)";
+  EXPECT_THAT(r.end_reason(), HasSubstr("idle_timeout"));
+  EXPECT_THAT(stamps, ::testing::ElementsAre(0.0, ::testing::DoubleNear(1.0 / 30, 1e-9), ::testing::DoubleNear(2.0 / 30, 1e-9)));
+  EXPECT_EQ(r.sync().counts()[0].received, 3u);
+  EXPECT_EQ(r.sync().counts()[0].used, 3u);
+  EXPECT_EQ(r.topic_counts()[0].malformed, 2u);
 }
 
 TEST(DdsTransport, MissingPeerDoesNotBlock) {

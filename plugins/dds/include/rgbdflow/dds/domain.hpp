@@ -80,6 +80,19 @@ class Domain {
 // Routes Cyclone's log to spdlog (idempotent; acquire() calls it).
 void install_log_sink();
 
+// Samples that arrived from the network on `topic` (in any domain of the process: Cyclone 0.10's
+// log names no domain for them) and that Cyclone dropped
+// because their bytes are not a valid encoding of the reader's type (a malformed or truncated
+// sample, a writer of another layout under the same type name). Cyclone 0.10 drops them while
+// deserialising (the reader's sertype normalises the CDR), before they reach any reader cache:
+// no status, no listener and no sample counts them; its only trace is the warning
+// "data(application, vendor V): GUID #SEQ: deserialization TOPIC/TYPE failed (REASON)" of
+// q_receive.c. The log sink counts those warnings per topic since the process started
+// (the count needs Cyclone's warnings, which go to the log sink unless a config file turns them
+// off). Samples of a writer in this process are converted locally and their warning names no
+// topic ("local: deserialization TYPE failed in type conversion"): not counted here.
+std::uint64_t deserialization_failures(const std::string& topic);
+
 // A readable message for a Cyclone return code: "Bad Parameter (-3)".
 std::string retcode_text(dds_return_t rc);
 

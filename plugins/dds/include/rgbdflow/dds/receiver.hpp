@@ -11,7 +11,10 @@
 // camera_id is not the topic's camera (dropped), writers of another type on the topic (DDS type
 // consistency: they never match, the reader reports REQUESTED_INCOMPATIBLE_QOS with policy 24),
 // writers with incompatible QoS, and every writer of a camera going away (the camera is then
-// not waited for until it sends again; see sync.hpp).
+// not waited for until it sends again; see sync.hpp). Malformed samples (bytes that are not a CDR
+// encoding of CameraEstimate_) never reach the reader: Cyclone drops them while deserialising;
+// they are counted from Cyclone's warning (deserialization_failures, domain.hpp), for writers in
+// other processes.
 #pragma once
 
 #include <rgbdflow/dds/convert.hpp>
@@ -36,6 +39,7 @@ struct TopicCounts {
   std::uint32_t wrong_type = 0;        // writers of another type met (never matched)
   std::uint32_t incompatible_qos = 0;  // writers with incompatible QoS met (never matched)
   std::uint64_t writers_gone = 0;      // times every writer of the topic went away
+  std::uint64_t malformed = 0;         // samples Cyclone could not deserialise (dropped by it; domain.hpp)
   int matched = 0;                     // writers matched now
 };
 
@@ -73,6 +77,8 @@ class EstimateReceiver {
   WaitSet waitset_;
   Sync sync_;
   std::vector<TopicCounts> topics_;
+  std::vector<std::string> topic_names_;
+  std::vector<std::uint64_t> malformed_before_;  // deserialization_failures at construction
   double created_ = 0.0;
   std::string end_reason_;
 };
