@@ -1,6 +1,11 @@
 // Conversions between rgbdflow messages and the IDL structs; conventions in rgbdflow/dds/convert.hpp.
 #include <rgbdflow/dds/convert.hpp>
 
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -90,6 +95,40 @@ ReceivedEstimate from_camera_estimate(const CameraEstimateMsg& m) {
   }
   r.estimate = std::move(e);
   return r;
+}
+
+namespace {
+bool all_finite(const double* v, int n) {
+  return std::all_of(v, v + n, [](double x) { return std::isfinite(x); });
+}
+}  // namespace
+
+std::string estimate_problem(const CameraEstimateMsg& m, int expected_index) {
+  if (m.header.stamp.nanosec >= 1000000000u)
+    return fmt::format("stamp nanosec {} is not below 1e9", m.header.stamp.nanosec);
+  if (m.camera_index != expected_index)
+    return fmt::format("camera_index {} is not the rig's index {} of this camera", m.camera_index, expected_index);
+  if (m.has_truth && (!std::isfinite(m.truth_position.x) || !std::isfinite(m.truth_position.y) ||
+                      !std::isfinite(m.truth_position.z) || !std::isfinite(m.truth_velocity.x) ||
+                      !std::isfinite(m.truth_velocity.y) || !std::isfinite(m.truth_velocity.z) ||
+                      !std::isfinite(m.truth_orientation.x) || !std::isfinite(m.truth_orientation.y) ||
+                      !std::isfinite(m.truth_orientation.z) || !std::isfinite(m.truth_orientation.w) ||
+                      !std::isfinite(m.truth_yaw)))
+    return "non-finite ground truth";
+  if (!m.valid) return "";
+  if (!all_finite(m.x, 6)) return "non-finite state";
+  if (!all_finite(m.covariance, 36)) return "non-finite covariance";
+  if (!all_finite(m.k, 9) || !all_finite(m.measurement, 3) || !all_finite(m.rotation, 9) || !std::isfinite(m.distance))
+    return "non-finite K, measurement, rotation or distance";
+  Eigen::Matrix<double, 6, 6> P;
+  from_row_major(m.covariance, P);
+  const double scale = P.cwiseAbs().maxCoeff();
+  if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) return "covariance is not symmetric";
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(0.5 * (P + P.transpose()),
+                                                                       Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success || eig.eigenvalues().minCoeff() < -1e-9 * scale)
+    return "covariance is not positive semi-definite";
+  return "";
 }
 
 void pose_covariance(const Eigen::Matrix3d& position_P, double orientation_variance, double* out) {

@@ -56,6 +56,17 @@ void EstimateReceiver::drain(double t) {
                        e.camera_id, ids_[c]);
         return;
       }
+      std::string problem = estimate_problem(m, static_cast<int>(c));
+      if (problem.empty() && e.stamp > newest_stamp_ + o_.max_stamp_jump_s && newest_stamp_ > -1e300)
+        problem = fmt::format("stamp {:.3f} s is more than max_stamp_jump {} s after the newest stamp {:.3f} s",
+                              e.stamp, o_.max_stamp_jump_s, newest_stamp_);
+      if (!problem.empty()) {
+        if (k.invalid++ == 0)
+          spdlog::warn("dds: topic {}: an estimate with absurd values ({}); dropped (counted, only the first is logged)",
+                       r.topic(), problem);
+        return;
+      }
+      newest_stamp_ = std::max(newest_stamp_, e.stamp);
       const double stamp = e.stamp;
       const std::uint64_t tick = e.tick;
       sync_.add(c, stamp, tick, std::move(e), t);
@@ -126,9 +137,9 @@ std::vector<std::string> EstimateReceiver::summary() const {
     const TopicCounts& t = topics_[c];
     lines.push_back(fmt::format(
         "camera {}: received {}, used {}, late {}, missing {}, duplicates {}, rejoined {}, lost {}, wrong camera {}, "
-        "wrong type {}, incompatible qos {}, malformed {}",
+        "wrong type {}, incompatible qos {}, malformed {}, invalid {}",
         ids_[c], k.received, k.used, k.late, k.missing, k.duplicates, k.rejoined, k.lost, t.wrong_camera, t.wrong_type,
-        t.incompatible_qos, t.malformed));
+        t.incompatible_qos, t.malformed, t.invalid));
   }
   return lines;
 }

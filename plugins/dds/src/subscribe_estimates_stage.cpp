@@ -136,7 +136,8 @@ void SubscribeEstimatesStage::finish() {
                                                 {"wrong_type", tc.wrong_type},
                                                 {"incompatible_qos", tc.incompatible_qos},
                                                 {"writers_gone", tc.writers_gone},
-                                                {"malformed", tc.malformed}};
+                                                {"malformed", tc.malformed},
+                                                {"invalid", tc.invalid}};
   }
   if (stats_file_.has_parent_path()) std::filesystem::create_directories(stats_file_.parent_path());
   // Complete or absent, never torn; a failure (full disk) fails the run naming the file.

@@ -30,7 +30,7 @@
 // emits all-invalid ticks at once (the ones the executor issued before it saw more() = false).
 // finish() stops the receiver (a guard condition wakes a blocked wait), logs the counts per camera
 // (received, used, late, missing, duplicates, rejoined, lost, wrong camera, wrong type,
-// incompatible qos) and writes them to stats_file.
+// incompatible qos, writers gone, malformed, invalid; receiver.hpp) and writes them to stats_file.
 // Example: {"id": "sub", "stage": "dds.subscribe_estimates", "params": {"deadline_ms": 60}}
 #pragma once
 

@@ -174,5 +174,74 @@ TEST(DdsConvert, DefaultConfigXml) {
   EXPECT_FALSE(is_loopback_address("10.0.0.2"));
 }
 
+// A plausible estimate as it comes off the wire: camera 1, P = diag(1..6) 1e-4 with one
+// correlation (0.5e-4 between x and y: still positive definite), identity rotation.
+CameraEstimateMsg plausible() {
+  CameraEstimateMsg m{};
+  m.header.stamp.sec = 3;
+  m.header.stamp.nanosec = 500000000;
+  m.camera_index = 1;
+  m.valid = true;
+  for (int i = 0; i < 6; ++i) m.x[i] = 0.25 * i;
+  for (int i = 0; i < 6; ++i) m.covariance[i * 6 + i] = 1e-4 * (i + 1);
+  m.covariance[1] = m.covariance[6] = 0.5e-4;
+  m.rotation[0] = m.rotation[4] = m.rotation[8] = 1.0;
+  m.k[0] = m.k[4] = m.k[8] = 1e-5;
+  m.distance = 2.0;
+  m.truth_orientation.w = 1.0;
+  return m;
+}
+
+TEST(DdsEstimateProblem, PlausibleEstimateIsAccepted) { EXPECT_EQ(estimate_problem(plausible(), 1), ""); }
+
+TEST(DdsEstimateProblem, NonFiniteStateOrCovarianceIsRejected) {
+  CameraEstimateMsg m = plausible();
+  m.x[3] = std::nan("");
+  EXPECT_EQ(estimate_problem(m, 1), "non-finite state");
+  m = plausible();
+  m.covariance[35] = INFINITY;
+  EXPECT_EQ(estimate_problem(m, 1), "non-finite covariance");
+  m = plausible();
+  m.distance = std::nan("");
+  EXPECT_EQ(estimate_problem(m, 1), "non-finite K, measurement, rotation or distance");
+  m = plausible();
+  m.has_truth = true;
+  m.truth_position.y = std::nan("");
+  EXPECT_EQ(estimate_problem(m, 1), "non-finite ground truth");
+}
+
+TEST(DdsEstimateProblem, InvalidEstimatesNumbersAreNotChecked) {
+  CameraEstimateMsg m = plausible();
+  m.valid = false;  // a camera that lost the robot: the fusion does not use it
+  m.x[0] = std::nan("");
+  EXPECT_EQ(estimate_problem(m, 1), "");
+}
+
+TEST(DdsEstimateProblem, CovarianceMustBeSymmetricAndPositiveSemiDefinite) {
+  CameraEstimateMsg m = plausible();
+  m.covariance[6] = 0.4e-4;  // P(1,0) != P(0,1) = 0.5e-4
+  EXPECT_EQ(estimate_problem(m, 1), "covariance is not symmetric");
+  m = plausible();
+  m.covariance[1] = m.covariance[6] = 2e-4;  // x/y block [[1 2][2 2]] 1e-4: eigenvalue (3 - sqrt 17)/2 1e-4 < 0
+  EXPECT_EQ(estimate_problem(m, 1), "covariance is not positive semi-definite");
+  m = plausible();
+  m.covariance[35] = -1e-4;  // a negative variance
+  EXPECT_EQ(estimate_problem(m, 1), "covariance is not positive semi-definite");
+  m = plausible();
+  m.covariance[1] = m.covariance[6] = std::sqrt(2.0) * 1e-4;  // [[1 r][r 2]] 1e-4, r^2 = 2: singular, PSD
+  EXPECT_EQ(estimate_problem(m, 1), "");
+}
+
+TEST(DdsEstimateProblem, CameraIndexAndStampMustBeTheRigsAndValid) {
+  EXPECT_EQ(estimate_problem(plausible(), 0), "camera_index 1 is not the rig's index 0 of this camera");
+  CameraEstimateMsg m = plausible();
+  m.header.stamp.nanosec = 1000000000;
+  EXPECT_EQ(estimate_problem(m, 1), "stamp nanosec 1000000000 is not below 1e9");
+  m = plausible();
+  m.header.stamp.sec = 0;  // stamp 0 is the simulator's first tick: not rejected by value
+  m.header.stamp.nanosec = 0;
+  EXPECT_EQ(estimate_problem(m, 1), "");
+}
+
 }  // namespace
 }  // namespace rgbdflow::dds

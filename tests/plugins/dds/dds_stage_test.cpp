@@ -32,8 +32,10 @@ std::shared_ptr<TrackEstimate> estimate(std::uint64_t tick, int camera) {
   e->valid = true;
   e->measured = tick % 2 == 0;
   for (int i = 0; i < 6; ++i) e->x[i] = 0.1 * static_cast<double>(tick) + i + 10 * camera;
+  // A covariance (the receiver drops others): symmetric, diagonally dominant, so positive definite.
   for (int r = 0; r < 6; ++r)
-    for (int c = 0; c < 6; ++c) e->P(r, c) = 1e-4 * (r + 1) + 1e-6 * c + 1e-7 * static_cast<double>(tick);
+    for (int c = 0; c < 6; ++c)
+      e->P(r, c) = r == c ? 1e-4 * (r + 1) + 1e-7 * static_cast<double>(tick) : 1e-6 * (r + c + 1);
   e->K = Eigen::Matrix3d::Identity() * (1e-5 * (camera + 1));
   e->distance = 2.0 + camera;
   auto t = std::make_shared<GroundTruth>();
@@ -236,6 +238,57 @@ TEST(DdsReceiver, MalformedSampleIsCountedAndTheValidOnesAroundItUsed) {
   EXPECT_EQ(r.sync().counts()[0].received, 3u);
   EXPECT_EQ(r.sync().counts()[0].used, 3u);
   EXPECT_EQ(r.topic_counts()[0].malformed, 2u);
+}
+
+// Estimates that decode fine but hold absurd values, between valid ones: a NaN state, a
+// non-PSD covariance, another rig index, a stamp 10^6 s ahead (dropped: counted invalid) and a
+// stamp 0 after the stream has moved on (late: the synchroniser's count). The valid ones are all
+// used, on time: the far-future stamp did not become the stream's watermark.
+TEST(DdsReceiver, AbsurdValuesAreCountedAndDropped) {
+  dds::ReceiverOptions ro;
+  ro.first_sample_timeout_s = 5;
+  ro.idle_timeout_s = 0.5;
+  ro.sync.deadline_s = 0.1;
+  dds::EstimateReceiver r(options(), {topic("k0")}, {"k0"}, dds::Qos{}, ro);
+  dds::Participant other(options());
+  dds::Writer<dds::CameraEstimateMsg> w(other, topic("k0"), dds::Qos{});
+  const std::string k0 = "k0";
+  const auto good = [&](std::uint64_t tick) { return dds::to_camera_estimate(*estimate(tick, 0), k0, 0); };
+  w.write(good(0));
+  w.write(good(1));
+  auto m = good(2);
+  m.x[2] = std::nan("");
+  w.write(m);
+  m = good(2);
+  m.covariance[0] = -1.0;
+  w.write(m);
+  m = good(2);
+  m.camera_index = 3;
+  w.write(m);
+  m = good(2);
+  m.header.stamp.sec += 1000000;
+  w.write(m);
+  w.write(good(2));
+  std::vector<double> stamps;
+  dds::EstimateReceiver::Sync::Group g;
+  for (int i = 0; i < 3; ++i) {  // groups 0, 1, 2 out before the stamp-0 sample is sent
+    ASSERT_EQ(r.next(g), dds::EstimateReceiver::Result::kGroup);
+    ASSERT_TRUE(g.samples[0]);
+    stamps.push_back(g.stamp);
+  }
+  m = good(3);
+  m.header.stamp = {};
+  w.write(m);
+  w.write(good(3));
+  while (r.next(g) == dds::EstimateReceiver::Result::kGroup) {
+    ASSERT_TRUE(g.samples[0]);
+    stamps.push_back(g.stamp);
+  }
+  EXPECT_THAT(stamps, ::testing::ElementsAre(0.0, ::testing::DoubleNear(1.0 / 30, 1e-9),
+                                             ::testing::DoubleNear(2.0 / 30, 1e-9), ::testing::DoubleNear(0.1, 1e-9)));
+  EXPECT_EQ(r.topic_counts()[0].invalid, 4u);
+  EXPECT_EQ(r.sync().counts()[0].late, 1u);  // the stamp-0 one
+  EXPECT_EQ(r.sync().counts()[0].used, 4u);
 }
 
 TEST(DdsTransport, MissingPeerDoesNotBlock) {

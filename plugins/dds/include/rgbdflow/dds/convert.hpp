@@ -66,6 +66,17 @@ struct ReceivedEstimate {
 };
 ReceivedEstimate from_camera_estimate(const CameraEstimateMsg& m);
 
+// Why a received CameraEstimate_ that decoded fine must not be used ("" when it may): a stamp
+// with nanosec >= 1e9 (not a builtin_interfaces/Time), a camera_index that is not
+// `expected_index` (the receiving rig's index of the topic's camera: the hosts' rigs differ), and
+// for valid estimates a non-finite x, covariance, K, measurement, rotation or distance, a
+// covariance that is not symmetric (|P - P^T| > 1e-9 max|P|) or not positive semi-definite (an
+// eigenvalue < -1e-9 max|P|), or a non-finite ground truth. Estimates with valid = false are not
+// used by the fusion, so their numbers are not checked. Stamps are not checked by value: 0 is the
+// simulator's first tick, and a stamp behind the stream is the synchroniser's (late); a stamp
+// far ahead is the receiver's (ReceiverOptions::max_stamp_jump_s).
+std::string estimate_problem(const CameraEstimateMsg& m, int expected_index);
+
 // The fused estimate as a PoseWithCovarianceStamped_ (header.frame_id points into `frame_id`,
 // which must outlive it). The stamp is the fused estimate's (the capture's).
 RosPoseWithCovarianceStamped to_pose(const FusedEstimate& f, const std::string& frame_id,

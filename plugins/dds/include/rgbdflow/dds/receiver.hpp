@@ -31,6 +31,11 @@ struct ReceiverOptions {
   SyncOptions sync;
   double idle_timeout_s = 5.0;           // after the first sample: end when nothing arrives this long
   double first_sample_timeout_s = 60.0;  // end when no sample at all arrives this long
+  // A sample stamped more than this after the newest stamp used so far is dropped (counted
+  // invalid): one far-future stamp would otherwise become the stream's watermark and make every
+  // later sample late. All cameras share one capture clock, and the stream ends after
+  // idle_timeout_s without samples, so a real stream does not jump this far.
+  double max_stamp_jump_s = 60.0;
 };
 
 // What one camera's topic showed besides its samples.
@@ -39,6 +44,7 @@ struct TopicCounts {
   std::uint32_t wrong_type = 0;        // writers of another type met (never matched)
   std::uint32_t incompatible_qos = 0;  // writers with incompatible QoS met (never matched)
   std::uint64_t writers_gone = 0;      // times every writer of the topic went away
+  std::uint64_t invalid = 0;           // decoded, but absurd values (estimate_problem, stamp jump; dropped)
   std::uint64_t malformed = 0;         // samples Cyclone could not deserialise (dropped by it; domain.hpp)
   int matched = 0;                     // writers matched now
 };
@@ -80,6 +86,7 @@ class EstimateReceiver {
   std::vector<std::string> topic_names_;
   std::vector<std::uint64_t> malformed_before_;  // deserialization_failures at construction
   double created_ = 0.0;
+  double newest_stamp_ = -1e300;  // of the samples accepted so far
   std::string end_reason_;
 };
 
