@@ -11,7 +11,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <spawn.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 
 #include <chrono>
 #include <thread>
@@ -30,8 +32,10 @@ std::shared_ptr<TrackEstimate> estimate(std::uint64_t tick, int camera) {
   e->valid = true;
   e->measured = tick % 2 == 0;
   for (int i = 0; i < 6; ++i) e->x[i] = 0.1 * static_cast<double>(tick) + i + 10 * camera;
+  // A covariance (the receiver drops others): symmetric, diagonally dominant, so positive definite.
   for (int r = 0; r < 6; ++r)
-    for (int c = 0; c < 6; ++c) e->P(r, c) = 1e-4 * (r + 1) + 1e-6 * c + 1e-7 * static_cast<double>(tick);
+    for (int c = 0; c < 6; ++c)
+      e->P(r, c) = r == c ? 1e-4 * (r + 1) + 1e-7 * static_cast<double>(tick) : 1e-6 * (r + c + 1);
   e->K = Eigen::Matrix3d::Identity() * (1e-5 * (camera + 1));
   e->distance = 2.0 + camera;
   auto t = std::make_shared<GroundTruth>();
@@ -201,6 +205,90 @@ TEST(DdsReceiver, SamplesOfAnotherCameraAreDropped) {
   dds::EstimateReceiver::Sync::Group g;
   EXPECT_EQ(r.next(g), dds::EstimateReceiver::Result::kEnded);
   EXPECT_EQ(r.topic_counts()[0].wrong_camera, 1u);
+}
+
+// A malformed sample (bytes that are not a CDR encoding of CameraEstimate_, from a writer in
+// another process: dds_malformed_writer) between three valid ones: Cyclone drops it while
+// deserialising, before any take; the receiver counts it from Cyclone's warning, and the valid
+// samples around it are all used, with no crash and no hang.
+TEST(DdsReceiver, MalformedSampleIsCountedAndTheValidOnesAroundItUsed) {
+  dds::ReceiverOptions ro;
+  ro.first_sample_timeout_s = 20;
+  ro.idle_timeout_s = 1.0;
+  ro.sync.deadline_s = 0.2;
+  dds::EstimateReceiver r(options(), {topic("k0")}, {"k0"}, dds::Qos{}, ro);
+  std::string exe = RGBDFLOW_MALFORMED_WRITER, domain = std::to_string(test_domain()), name = topic("k0"), cam = "k0";
+  char* argv[] = {exe.data(), domain.data(), name.data(), cam.data(), nullptr};
+  pid_t child = 0;
+  ASSERT_EQ(::posix_spawn(&child, RGBDFLOW_MALFORMED_WRITER, nullptr, nullptr, argv, environ), 0);
+  std::vector<double> stamps;
+  dds::EstimateReceiver::Sync::Group g;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (r.next(g) == dds::EstimateReceiver::Result::kGroup) {
+    ASSERT_TRUE(g.samples[0]);
+    stamps.push_back(g.stamp);
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(25));
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0) << "dds_malformed_writer failed (2: its writers were not matched)";
+  EXPECT_THAT(r.end_reason(), HasSubstr("idle_timeout"));
+  EXPECT_THAT(stamps, ::testing::ElementsAre(0.0, ::testing::DoubleNear(1.0 / 30, 1e-9), ::testing::DoubleNear(2.0 / 30, 1e-9)));
+  EXPECT_EQ(r.sync().counts()[0].received, 3u);
+  EXPECT_EQ(r.sync().counts()[0].used, 3u);
+  EXPECT_EQ(r.topic_counts()[0].malformed, 2u);
+}
+
+// Estimates that decode fine but hold absurd values, between valid ones: a NaN state, a
+// non-PSD covariance, another rig index, a stamp 10^6 s ahead (dropped: counted invalid) and a
+// stamp 0 after the stream has moved on (late: the synchroniser's count). The valid ones are all
+// used, on time: the far-future stamp did not become the stream's watermark.
+TEST(DdsReceiver, AbsurdValuesAreCountedAndDropped) {
+  dds::ReceiverOptions ro;
+  ro.first_sample_timeout_s = 5;
+  ro.idle_timeout_s = 0.5;
+  ro.sync.deadline_s = 0.1;
+  dds::EstimateReceiver r(options(), {topic("k0")}, {"k0"}, dds::Qos{}, ro);
+  dds::Participant other(options());
+  dds::Writer<dds::CameraEstimateMsg> w(other, topic("k0"), dds::Qos{});
+  const std::string k0 = "k0";
+  const auto good = [&](std::uint64_t tick) { return dds::to_camera_estimate(*estimate(tick, 0), k0, 0); };
+  w.write(good(0));
+  w.write(good(1));
+  auto m = good(2);
+  m.x[2] = std::nan("");
+  w.write(m);
+  m = good(2);
+  m.covariance[0] = -1.0;
+  w.write(m);
+  m = good(2);
+  m.camera_index = 3;
+  w.write(m);
+  m = good(2);
+  m.header.stamp.sec += 1000000;
+  w.write(m);
+  w.write(good(2));
+  std::vector<double> stamps;
+  dds::EstimateReceiver::Sync::Group g;
+  for (int i = 0; i < 3; ++i) {  // groups 0, 1, 2 out before the stamp-0 sample is sent
+    ASSERT_EQ(r.next(g), dds::EstimateReceiver::Result::kGroup);
+    ASSERT_TRUE(g.samples[0]);
+    stamps.push_back(g.stamp);
+  }
+  m = good(3);
+  m.header.stamp = {};
+  w.write(m);
+  w.write(good(3));
+  while (r.next(g) == dds::EstimateReceiver::Result::kGroup) {
+    ASSERT_TRUE(g.samples[0]);
+    stamps.push_back(g.stamp);
+  }
+  EXPECT_THAT(stamps, ::testing::ElementsAre(0.0, ::testing::DoubleNear(1.0 / 30, 1e-9),
+                                             ::testing::DoubleNear(2.0 / 30, 1e-9), ::testing::DoubleNear(0.1, 1e-9)));
+  EXPECT_EQ(r.topic_counts()[0].invalid, 4u);
+  EXPECT_EQ(r.sync().counts()[0].late, 1u);  // the stamp-0 one
+  EXPECT_EQ(r.sync().counts()[0].used, 4u);
 }
 
 TEST(DdsTransport, MissingPeerDoesNotBlock) {

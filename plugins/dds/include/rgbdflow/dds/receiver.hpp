@@ -11,7 +11,10 @@
 // camera_id is not the topic's camera (dropped), writers of another type on the topic (DDS type
 // consistency: they never match, the reader reports REQUESTED_INCOMPATIBLE_QOS with policy 24),
 // writers with incompatible QoS, and every writer of a camera going away (the camera is then
-// not waited for until it sends again; see sync.hpp).
+// not waited for until it sends again; see sync.hpp). Malformed samples (bytes that are not a CDR
+// encoding of CameraEstimate_) never reach the reader: Cyclone drops them while deserialising;
+// they are counted from Cyclone's warning (deserialization_failures, domain.hpp), for writers in
+// other processes.
 #pragma once
 
 #include <rgbdflow/dds/convert.hpp>
@@ -28,6 +31,11 @@ struct ReceiverOptions {
   SyncOptions sync;
   double idle_timeout_s = 5.0;           // after the first sample: end when nothing arrives this long
   double first_sample_timeout_s = 60.0;  // end when no sample at all arrives this long
+  // A sample stamped more than this after the newest stamp used so far is dropped (counted
+  // invalid): one far-future stamp would otherwise become the stream's watermark and make every
+  // later sample late. All cameras share one capture clock, and the stream ends after
+  // idle_timeout_s without samples, so a real stream does not jump this far.
+  double max_stamp_jump_s = 60.0;
 };
 
 // What one camera's topic showed besides its samples.
@@ -36,6 +44,8 @@ struct TopicCounts {
   std::uint32_t wrong_type = 0;        // writers of another type met (never matched)
   std::uint32_t incompatible_qos = 0;  // writers with incompatible QoS met (never matched)
   std::uint64_t writers_gone = 0;      // times every writer of the topic went away
+  std::uint64_t invalid = 0;           // decoded, but absurd values (estimate_problem, stamp jump; dropped)
+  std::uint64_t malformed = 0;         // samples Cyclone could not deserialise (dropped by it; domain.hpp)
   int matched = 0;                     // writers matched now
 };
 
@@ -73,7 +83,10 @@ class EstimateReceiver {
   WaitSet waitset_;
   Sync sync_;
   std::vector<TopicCounts> topics_;
+  std::vector<std::string> topic_names_;
+  std::vector<std::uint64_t> malformed_before_;  // deserialization_failures at construction
   double created_ = 0.0;
+  double newest_stamp_ = -1e300;  // of the samples accepted so far
   std::string end_reason_;
 };
 
