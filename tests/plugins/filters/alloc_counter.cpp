@@ -1,6 +1,18 @@
 // Heap allocation counter: interposes glibc's malloc/calloc/realloc (Eigen allocates with
-// malloc, operator new ends in malloc), forwarding to the __libc_ entry points.
+// malloc, operator new ends in malloc), forwarding to the __libc_ entry points. Not under
+// AddressSanitizer, which interposes them itself (allocation_counting() is then false).
 #include "alloc_counter.hpp"
+
+#if defined(__SANITIZE_ADDRESS__)
+#define RGBDFLOW_ALLOC_COUNTER 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define RGBDFLOW_ALLOC_COUNTER 0
+#endif
+#endif
+#ifndef RGBDFLOW_ALLOC_COUNTER
+#define RGBDFLOW_ALLOC_COUNTER 1
+#endif
 
 #include <atomic>
 #include <cstddef>
@@ -16,7 +28,9 @@ std::atomic<std::size_t> g_count{0};
 }
 
 std::size_t rgbdflow::test::allocation_count() { return g_count.load(std::memory_order_relaxed); }
+bool rgbdflow::test::allocation_counting() { return RGBDFLOW_ALLOC_COUNTER != 0; }
 
+#if RGBDFLOW_ALLOC_COUNTER
 extern "C" {
 void* malloc(std::size_t n) {
   g_count.fetch_add(1, std::memory_order_relaxed);
@@ -31,3 +45,4 @@ void* realloc(void* p, std::size_t n) {
   return __libc_realloc(p, n);
 }
 }
+#endif

@@ -8,5 +8,8 @@ namespace rgbdflow::test {
 
 // Number of operator new calls since program start.
 std::size_t allocation_count();
+// False in a sanitizer build: AddressSanitizer owns malloc, so the counter does not interpose it
+// (its frees would meet blocks ASan never allocated); tests that count skip.
+bool allocation_counting();
 
 }  // namespace rgbdflow::test

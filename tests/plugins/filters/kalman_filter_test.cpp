@@ -144,6 +144,7 @@ TEST(KalmanFilter, PredictAndUpdateDoNotAllocate) {
   KalmanFilter f(p);
   Eigen::VectorXd y = Eigen::VectorXd::Ones(3);
   f.update(y);
+  if (!test::allocation_counting()) GTEST_SKIP() << "allocations are not counted under AddressSanitizer";
   const std::size_t before = test::allocation_count();
   for (int k = 0; k < 200; ++k) {
     f.predict();

@@ -362,6 +362,7 @@ TEST(RobustHinfFilter, StepDoesNotAllocate) {
   Eigen::VectorXd y = Eigen::VectorXd::Ones(3);
   f.step(y);
   f.predict_only();
+  if (!test::allocation_counting()) GTEST_SKIP() << "allocations are not counted under AddressSanitizer";
   const std::size_t before = test::allocation_count();
   for (int k = 0; k < 500; ++k) {
     y(0) = 0.01 * k;

@@ -316,6 +316,7 @@ TEST(CovarianceIntersection, TransformToWorld) {
 }
 
 TEST(CovarianceIntersection, RepeatedFuseDoesNotAllocate) {
+  if (!test::allocation_counting()) GTEST_SKIP() << "allocations are not counted under AddressSanitizer";
   std::mt19937 rng(8);
   std::vector<CameraEstimate> in;
   for (int i = 0; i < 5; ++i) {
