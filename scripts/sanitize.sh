@@ -13,7 +13,11 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ensure_packages
 
 ASAN_BUILD="${RGBDFLOW_ASAN_BUILD_DIR:-$RGBDFLOW_ROOT/build-asan}"
-flags="-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined -DRGBDFLOW_NO_MULTIVERSIONING"
+# -fno-sanitize=vptr: the vptr check fires inside oneTBB's flow-graph task code (a task
+# destroyed through graph_task::destruct_and_deallocate, its vtable in Debian's uninstrumented
+# libtbb) on the first tick of any graph, and with -fno-sanitize-recover a report cannot be
+# suppressed at run time; every other UBSan check stays on.
+flags="-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined -DRGBDFLOW_NO_MULTIVERSIONING"
 if [ ! -f "$ASAN_BUILD/build.ninja" ]; then
   log "configuring $ASAN_BUILD (ASan + UBSan)"
   cmake -S "$RGBDFLOW_ROOT" -B "$ASAN_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Debug \

@@ -64,7 +64,9 @@ KalmanFilter::KalmanFilter(KalmanParams params) : p_(std::move(params)) {
   IKH_.setZero(n_, n_);
   nn_.setZero(n_, n_);
   mn_.setZero(m_, n_);
-  llt_ = Eigen::LLT<Eigen::MatrixXd>(m_);
+  // Storage for the factorisations, allocated here: compute() on an identity of the size (a
+  // size-constructed LLT leaves its info unset, and moving it reads that: UBSan flags it).
+  llt_.compute(Eigen::MatrixXd::Identity(m_, m_));
   reset();
 }
 

@@ -134,14 +134,16 @@ RobustHinfFilter::RobustHinfFilter(RobustHinfParams params) : p_(std::move(param
   x_next_.setZero(n_);
   innov_.setZero(m_);
   lambda_.setZero(n_);
-  llt_pt_ = Eigen::LLT<Eigen::MatrixXd>(n_);
-  llt_ra_ = Eigen::LLT<Eigen::MatrixXd>(n_);
-  llt_p_ = Eigen::LLT<Eigen::MatrixXd>(n_);
-  llt_t_ = Eigen::LLT<Eigen::MatrixXd>(n_);
-  llt_b_ = Eigen::LLT<Eigen::MatrixXd>(n_);
-  llt_q_ = Eigen::LLT<Eigen::MatrixXd>(q_);
-  llt_l_ = Eigen::LLT<Eigen::MatrixXd>(l_);
-  llt_rt_ = Eigen::LLT<Eigen::MatrixXd>(m_);
+  // Storage for the factorisations, allocated here: compute() on an identity of the size (a
+  // size-constructed LLT leaves its info unset, and moving it reads that: UBSan flags it).
+  llt_pt_.compute(Eigen::MatrixXd::Identity(n_, n_));
+  llt_ra_.compute(Eigen::MatrixXd::Identity(n_, n_));
+  llt_p_.compute(Eigen::MatrixXd::Identity(n_, n_));
+  llt_t_.compute(Eigen::MatrixXd::Identity(n_, n_));
+  llt_b_.compute(Eigen::MatrixXd::Identity(n_, n_));
+  llt_q_.compute(Eigen::MatrixXd::Identity(q_, q_));
+  llt_l_.compute(Eigen::MatrixXd::Identity(l_, l_));
+  llt_rt_.compute(Eigen::MatrixXd::Identity(m_, m_));
   V_.setZero(n_, n_);
   reset();
 }

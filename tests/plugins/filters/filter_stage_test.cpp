@@ -115,7 +115,7 @@ TEST(FilterKalmanStage, MatchesAKalmanFilterWrittenFromTheEquations) {
                 {{"noise", "fixed"}, {"measurement_sigma", sigma}, {"accel_psd", q}, {"gate", 0}}, one_camera_rig(), 0);
   std::mt19937 rng(3);
   std::normal_distribution<double> n01;
-  auto y_at = [&](int k) {
+  auto y_at = [&](int k) -> Eigen::Vector3d {  // a value: the expression would refer to dead temporaries
     return Eigen::Vector3d(1 + 0.5 * std::sin(0.05 * k), 0.3 * std::cos(0.03 * k), 2.5) +
            sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
   };
@@ -187,7 +187,7 @@ TEST(FilterKalmanStage, ConstantAccelerationMatchesAKalmanFilterWrittenFromTheEq
                 one_camera_rig(), 0);
   std::mt19937 rng(5);
   std::normal_distribution<double> n01;
-  auto y_at = [&](int k) {
+  auto y_at = [&](int k) -> Eigen::Vector3d {  // a value: the expression would refer to dead temporaries
     return Eigen::Vector3d(1 + 0.5 * std::sin(0.05 * k), 0.3 * std::cos(0.03 * k), 2.5) +
            sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
   };
