@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
   std::vector<char*> arg_ptrs;
   for (std::string& a : args) arg_ptrs.push_back(a.data());
   try {
-    app.parse(static_cast<int>(arg_ptrs.size()), arg_ptrs.data());  // runs the chosen subcommand's callback, which sets exit_code
+    // Runs the chosen subcommand's callback, which sets exit_code.
+    app.parse(static_cast<int>(arg_ptrs.size()), arg_ptrs.data());
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : kExitBadInput;

@@ -482,7 +482,7 @@ class ViewStage final : public StageOf<ViewOptions> {
     auto send = [&](std::uint32_t channel, const cv::Mat& img) {
       if (!cv::imencode(".jpg", img, jpeg_, {cv::IMWRITE_JPEG_QUALITY, o_.jpeg_quality})) return;
       // The base64 text needs no JSON escaping: it is spliced in rather than dumped through the
-      // JSON writer, which escapes character by character (most of the image channel's cost).
+      // JSON writer, which would escape its tens of kilobytes character by character.
       std::string head = json{{"timestamp", time}, {"frame_id", cam.id}, {"format", "jpeg"}}.dump();
       head.pop_back();  // the closing brace
       auto text = std::make_shared<std::string>();
