@@ -6,13 +6,13 @@
 // distractors). A few calls that the baseline does not make are timed beside the ones it does
 // (remap LINEAR, connectedComponentsWithStats with CCL_BBDT, morphologyEx OPEN), for the
 // comparison in docs/performance.md.
+#include "../frames.hpp"
+
 #include <rgbdflow/baseline/baseline_depth.hpp>
 #include <rgbdflow/baseline/baseline_markers.hpp>
 
 #include <benchmark/benchmark.h>
 #include <opencv2/imgproc.hpp>
-
-#include <random>
 
 namespace {
 
@@ -20,37 +20,15 @@ using namespace rgbdflow;
 using rgbdflow::baseline::BaselineDepth;
 using rgbdflow::baseline::BaselineMarkers;
 
-// bench/depth's camera: a lab Kinect with a small rotation and an 8th-degree correction.
-CameraSpec kinect_camera() {
-  CameraSpec c;
-  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
-  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
-  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
-  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003, 0.001, 0, 0, 0, 0.0005};
-  return c;
-}
-
-// bench/depth's frames: a static scene with noise, a smooth surface 1-4 m, 5 % holes.
-cv::Mat raw_frame(int seed) {
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<int> jitter(-1, 1), hole(0, 19);
-  cv::Mat raw(480, 640, CV_16UC1);
-  for (int v = 0; v < 480; ++v)
-    for (int u = 0; u < 640; ++u)
-      raw.at<std::uint16_t>(v, u) =
-          hole(rng) == 0 ? 2047 : static_cast<std::uint16_t>(700 + (u + v) * 300 / 1120 + jitter(rng));
-  return raw;
-}
+using bench::kinect_camera;
 
 struct DepthFrames {
   cv::Mat raw[2], bgr;
   DepthFrames() {
     cv::setNumThreads(1);
-    raw[0] = raw_frame(1);
-    raw[1] = raw_frame(2);
-    bgr.create(480, 640, CV_8UC3);
-    cv::randu(bgr, 0, 256);
+    raw[0] = bench::raw_frame(1);  // bench/depth's frames
+    raw[1] = bench::raw_frame(2);
+    bgr = bench::colour_frame();
   }
 };
 const DepthFrames& depth_frames() {
@@ -59,25 +37,8 @@ const DepthFrames& depth_frames() {
 }
 
 // bench/markers' frame.
-struct MarkerFrame {
-  cv::Mat colour, xyz;
-  MarkerFrame() {
-    cv::setNumThreads(1);
-    colour.create(480, 640, CV_8UC3);
-    cv::randu(colour, 0, 256);
-    cv::GaussianBlur(colour, colour, {0, 0}, 2);
-    const cv::Scalar yellow(0, 230, 240);
-    for (const cv::Point p :
-         {cv::Point(320, 240), cv::Point(263, 215), cv::Point(263, 265), cv::Point(500, 100), cv::Point(100, 400)})
-      cv::circle(colour, p, 6, yellow, cv::FILLED);
-    xyz.create(480, 640, CV_32FC3);
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 640; ++u)
-        xyz.at<cv::Vec3f>(v, u) = cv::Vec3f((u - 319.5f) * 2.5f / 525, (v - 239.5f) * 2.5f / 525, 2.5f);
-  }
-};
-const MarkerFrame& marker_frame() {
-  static const MarkerFrame f;
+const bench::MarkerScene& marker_frame() {
+  static const bench::MarkerScene f;
   return f;
 }
 

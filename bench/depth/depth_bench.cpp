@@ -1,5 +1,7 @@
 // Per-stage depth kernels and the fused pipeline at 640 x 480, one thread (ms per frame =
 // reported time).
+#include "../frames.hpp"
+
 #include <rgbdflow/depth/depth_pipeline.hpp>
 
 #include <benchmark/benchmark.h>
@@ -12,33 +14,9 @@ namespace {
 using namespace rgbdflow;
 using namespace rgbdflow::depth;
 
-CameraSpec kinect_camera() {
-  CameraSpec c;
-  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
-  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
-  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
-  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003, 0.001, 0, 0, 0, 0.0005};
-  return c;
-}
-
-// A static scene with noise: a smooth surface 1-4 m, 5 % holes.
-cv::Mat raw_frame(int seed) {
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<int> jitter(-1, 1), hole(0, 19);
-  cv::Mat raw(480, 640, CV_16UC1);
-  for (int v = 0; v < 480; ++v)
-    for (int u = 0; u < 640; ++u)
-      raw.at<std::uint16_t>(v, u) =
-          hole(rng) == 0 ? 2047 : static_cast<std::uint16_t>(700 + (u + v) * 300 / 1120 + jitter(rng));
-  return raw;
-}
-
-cv::Mat colour_frame() {
-  cv::Mat c(480, 640, CV_8UC3);
-  cv::randu(c, 0, 256);
-  return c;
-}
+using bench::colour_frame;
+using bench::kinect_camera;
+using bench::raw_frame;
 
 struct Setup {
   Setup() { cv::setNumThreads(1); }

@@ -1,6 +1,8 @@
 // Marker steps at 640 x 480, one thread: a textured background, the robot's three yellow
 // markers and a few distractors.
 #ifdef RGBDFLOW_BENCH_SIM_LAB
+#include "../frames.hpp"
+
 #include <rgbdflow/capture/sim/lab_layout.hpp>
 #include <rgbdflow/capture/sim/simulator.hpp>
 #include <rgbdflow/depth/depth_pipeline.hpp>
@@ -14,24 +16,7 @@ namespace {
 
 using namespace rgbdflow::markers;
 
-struct Frame {
-  cv::Mat colour, xyz;
-  Frame() {
-    cv::setNumThreads(1);
-    colour.create(480, 640, CV_8UC3);
-    cv::randu(colour, 0, 256);
-    cv::GaussianBlur(colour, colour, {0, 0}, 2);
-    const cv::Scalar yellow(0, 230, 240);
-    // Markers of a robot at 2.5 m (f = 525: 0.27 m = 57 px), 6 px radius; two distractors.
-    for (const cv::Point p :
-         {cv::Point(320, 240), cv::Point(263, 215), cv::Point(263, 265), cv::Point(500, 100), cv::Point(100, 400)})
-      cv::circle(colour, p, 6, yellow, cv::FILLED);
-    xyz.create(480, 640, CV_32FC3);
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 640; ++u)
-        xyz.at<cv::Vec3f>(v, u) = cv::Vec3f((u - 319.5f) * 2.5f / 525, (v - 239.5f) * 2.5f / 525, 2.5f);
-  }
-} const frame;
+const rgbdflow::bench::MarkerScene frame;
 
 void BM_CvtColorInRange(benchmark::State& st) {
   cv::Mat hsv, mask;

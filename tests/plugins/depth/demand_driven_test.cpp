@@ -4,6 +4,7 @@
 // of a depth.pipeline whose output is read whole, on the same input; markers.detect finds the
 // same markers on both; a full-frame search through the coarse grid finds what the
 // full-resolution search finds; and a camera that starts seeing the robot picks it up at once.
+#include "test_camera.hpp"
 #include "plugin_registry.hpp"
 
 #include <rgbdflow/depth/depth_lut.hpp>
@@ -24,16 +25,7 @@ namespace {
 
 const std::vector<OutputUse> kRegionsOnly = {{true, true}};
 
-CameraSpec kinect_camera() {
-  CameraSpec c;
-  c.id = "k0";
-  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
-  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
-  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
-  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
-  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003};
-  return c;
-}
+using rgbdflow::depth::test::kinect_camera;
 
 std::shared_ptr<RgbdFrame> random_frame(std::mt19937& rng) {
   std::uniform_int_distribution<int> level(600, 1030), hole(0, 9);

@@ -1,5 +1,7 @@
 // The fused pipeline against the separate steps, for Kinect raw input and for TUM-style
 // registered 16-bit depth.
+#include "test_camera.hpp"
+
 #include <rgbdflow/depth/depth_pipeline.hpp>
 
 #include <gtest/gtest.h>
@@ -9,15 +11,7 @@
 namespace rgbdflow::depth {
 namespace {
 
-CameraSpec kinect_camera() {
-  CameraSpec c;
-  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
-  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
-  c.ir_to_rgb.R = Eigen::AngleAxisd(0.01, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
-  c.ir_to_rgb.T = {0.020, -0.001, -0.011};
-  c.correction.coefficients = {0.04, 0.05, 0.01, -0.003};
-  return c;
-}
+using rgbdflow::depth::test::kinect_camera;
 
 cv::Mat random_raw(std::mt19937& rng, int lo, int hi) {
   std::uniform_int_distribution<int> level(lo, hi), hole(0, 9);
