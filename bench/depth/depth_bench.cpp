@@ -40,14 +40,17 @@ void BM_TemporalFilter(benchmark::State& st) {
   cv::Mat d0, d1, out(480, 640, CV_32FC1);
   lut.apply(raw_frame(1), d0);
   lut.apply(raw_frame(2), d1);
-  TemporalDepthFilter filter(640, 480);
+  TemporalFilterOptions o;
+  o.model = st.range(0) == 0 ? PixelMotionModel::kRandomWalk : PixelMotionModel::kConstantVelocity;
+  TemporalDepthFilter filter(640, 480, o);
   int k = 0;
   for (auto _ : st) {
     filter.update((k++ & 1) ? d1 : d0, out);
     benchmark::DoNotOptimize(out.data);
   }
 }
-BENCHMARK(BM_TemporalFilter)->Unit(benchmark::kMillisecond);
+// 0: the paper's random walk; 1: constant velocity (the default).
+BENCHMARK(BM_TemporalFilter)->Arg(0)->Arg(1)->ArgName("constant_velocity")->Unit(benchmark::kMillisecond);
 
 void BM_BackProject(benchmark::State& st) {
   const CameraSpec cam = kinect_camera();
@@ -76,7 +79,8 @@ BENCHMARK(BM_Registration)->Arg(0)->Arg(3)->ArgName("hole_fill")->Unit(benchmark
 void BM_FusedPipeline(benchmark::State& st) {
   CameraSpec cam = kinect_camera();
   DepthPipelineOptions o;
-  o.temporal_filter = st.range(0) != 0;
+  o.temporal_filter = st.range(0) != 0;  // 0: off, 1: random walk, 2: constant velocity
+  o.filter.model = st.range(0) == 2 ? PixelMotionModel::kConstantVelocity : PixelMotionModel::kRandomWalk;
   o.colour_hole_fill = static_cast<int>(st.range(1));
   DepthPipeline p(cam, o);
   const cv::Mat r0 = raw_frame(1), r1 = raw_frame(2), colour = colour_frame();
@@ -86,8 +90,9 @@ void BM_FusedPipeline(benchmark::State& st) {
     benchmark::DoNotOptimize(p.colour().data);
   }
 }
-// hole_fill 3 is what depth.pipeline runs by default.
+// filter 2 (constant velocity) and hole_fill 3 are what depth.pipeline runs by default.
 BENCHMARK(BM_FusedPipeline)
+    ->Args({2, 3})
     ->Args({1, 3})
     ->Args({1, 0})
     ->Args({0, 3})

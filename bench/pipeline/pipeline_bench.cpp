@@ -14,7 +14,8 @@
 //                                                     [--recording DIR] [--threads T]
 // Each of (a) and (b) runs twice: as it is (demand-driven: registration, xyz and HSV only where
 // markers.detect searches) and "today", the graph as it was before (full-frame registration and
-// xyz, full-resolution full-frame searches; two --set overrides), with an "x today" column.
+// xyz, full-resolution full-frame searches, the random-walk pixel filter; three --set overrides),
+// with an "x today" column.
 // The preloaded graph runs at in_flight 1 (five_kinect.json's) and 2, each set explicitly: with a
 // source that never waits (preload) a tick's latency is about in_flight / throughput, so
 // in_flight sets the p99 latency; the cameras of one tick still run in parallel at in_flight 1.
@@ -171,12 +172,15 @@ int main(int argc, char** argv) {
   // "today": the graph as it was before demand-driven work, kept as a variant through two
   // parameters: depth.pipeline registers colour and back-projects every pixel (full_frame) and
   // markers.detect searches the full frame at full resolution when it has no track
-  // (coarse_step 1). Results are the same (tests/plugins/depth/demand_driven_test.cpp).
+  // (coarse_step 1). Results are the same (tests/plugins/depth/demand_driven_test.cpp). The
+  // per-pixel filter was then the random walk; the constant-velocity model that is the default
+  // since costs more per pixel (bench/depth: BM_TemporalFilter), and "x today" includes that.
   auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
   };
-  const std::vector<std::string> today = {"depth_${camera}.full_frame=true", "markers_${camera}.coarse_step=1"};
+  const std::vector<std::string> today = {"depth_${camera}.full_frame=true", "markers_${camera}.coarse_step=1",
+                                          "depth_${camera}.pixel_model=random_walk"};
   const std::vector<Config> configs = {
       {"new, preloaded, in_flight 1", "pre/1", kGraphs / "five_kinect.json", playback, 1, 1},
       {"today, preloaded, in_flight 1", "tpre/1", kGraphs / "five_kinect.json", with(playback, today), 1},

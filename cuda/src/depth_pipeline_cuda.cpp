@@ -84,6 +84,11 @@ DepthPipelineCuda::DepthPipelineCuda(const CameraSpec& camera, const depth::Dept
     d_p_ = device_alloc<float>(n, "cudaMalloc filter state");
     check(cudaMemset(d_z_, 0, n * sizeof(float)), "cudaMemset");
     check(cudaMemset(d_p_, 0, n * sizeof(float)), "cudaMemset");
+    if (coeff_.constant_velocity)
+      for (float** d : {&d_w_, &d_p12_, &d_p22_}) {
+        *d = device_alloc<float>(n, "cudaMalloc filter state");
+        check(cudaMemset(*d, 0, n * sizeof(float)), "cudaMemset");
+      }
   }
   // Depth is always computed on the device (xyz and colour need it); only its download is optional.
   d_depth_ = device_alloc<float>(n, "cudaMalloc depth");
@@ -114,7 +119,8 @@ DepthPipelineCuda::~DepthPipelineCuda() {
   for (void* p :
        {static_cast<void*>(d_raw_), static_cast<void*>(d_colour_in_), static_cast<void*>(d_lut_),
         static_cast<void*>(d_z_), static_cast<void*>(d_p_), static_cast<void*>(d_ax_), static_cast<void*>(d_by_),
-        static_cast<void*>(d_depth_), static_cast<void*>(d_xyz_), static_cast<void*>(d_colour_out_)})
+        static_cast<void*>(d_depth_), static_cast<void*>(d_xyz_), static_cast<void*>(d_colour_out_),
+        static_cast<void*>(d_w_), static_cast<void*>(d_p12_), static_cast<void*>(d_p22_)})
     if (p != nullptr) cudaFree(p);
   for (void* p : {static_cast<void*>(h_raw_), static_cast<void*>(h_colour_in_), h_out_[0], h_out_[1], h_out_[2]})
     if (p != nullptr) cudaFreeHost(p);
@@ -155,6 +161,11 @@ void DepthPipelineCuda::launch() {
   a.q_rel = coeff_.q_rel;
   a.r_coeff = coeff_.r_coeff;
   a.gate2 = coeff_.gate2;
+  a.w_state = d_w_;
+  a.p12_state = d_p12_;
+  a.p22_state = d_p22_;
+  a.accel_var = coeff_.accel_var;
+  a.velocity_var0 = coeff_.velocity_var0;
   a.ax = d_ax_;
   a.by = d_by_;
   a.colour = d_colour_in_;
@@ -220,6 +231,8 @@ void DepthPipelineCuda::reset_filter() {
   const std::size_t n = static_cast<std::size_t>(grid_.width) * grid_.height * sizeof(float);
   check(cudaMemsetAsync(d_z_, 0, n, stream_), "reset filter");
   check(cudaMemsetAsync(d_p_, 0, n, stream_), "reset filter");
+  for (float* d : {d_w_, d_p12_, d_p22_})
+    if (d != nullptr) check(cudaMemsetAsync(d, 0, n, stream_), "reset filter");
 }
 
 }  // namespace rgbdflow::cuda

@@ -17,8 +17,18 @@ __global__ void depth_kernel(DepthKernelArgs a) {
   // LUT (depth_lut.hpp): table[min(raw, last)].
   const std::uint32_t raw = a.raw[i];
   float z = a.lut[raw < a.lut_last ? raw : a.lut_last];
-  // Temporal Kalman (temporal_filter.hpp, eqs. 2-6): kalman_row's per-pixel function.
-  if (a.z_state != nullptr) {
+  // Temporal Kalman (temporal_filter.hpp, eqs. 2-6): kalman_row's per-pixel function, or
+  // kalman_cv_row's for the constant-velocity pixel model.
+  if (a.w_state != nullptr) {
+    float zs = a.z_state[i], ws = a.w_state[i], p11 = a.p_state[i], p12 = a.p12_state[i], p22 = a.p22_state[i];
+    depth::detail::kalman_cv_pixel(z, zs, ws, p11, p12, p22, a.accel_var, a.velocity_var0, a.r_coeff, a.gate2);
+    a.z_state[i] = zs;
+    a.w_state[i] = ws;
+    a.p_state[i] = p11;
+    a.p12_state[i] = p12;
+    a.p22_state[i] = p22;
+    z = zs;
+  } else if (a.z_state != nullptr) {
     float zs = a.z_state[i], ps = a.p_state[i];
     depth::detail::kalman_pixel(z, zs, ps, a.q_abs, a.q_rel, a.r_coeff, a.gate2);
     a.z_state[i] = zs;

@@ -20,7 +20,11 @@ struct DepthKernelArgs {
   std::uint32_t lut_last = 0;
   float* z_state = nullptr;  // w x h, null: no temporal filter
   float* p_state = nullptr;
+  float* w_state = nullptr;  // w x h each; non-null: the constant-velocity pixel model
+  float* p12_state = nullptr;
+  float* p22_state = nullptr;
   float q_abs = 0, q_rel = 0, r_coeff = 0, gate2 = 0;  // KalmanCoefficients
+  float accel_var = 0, velocity_var0 = 0;
   const float* ax = nullptr;                           // w: (u - cx) / fx
   const float* by = nullptr;                           // h: (v - cy) / fy
   const std::uint8_t* colour = nullptr;                // rgb_w x rgb_h BGR, null: no registration

@@ -94,6 +94,12 @@ void expect_depth_twins(const depth::DepthPipelineOptions& options) {
 
 TEST_F(GpuTwin, DepthPipelineEqualsCpuOverTicksWithTheFilter) { expect_depth_twins({}); }
 
+TEST_F(GpuTwin, DepthPipelineEqualsCpuWithTheConstantVelocityPixelModel) {
+  depth::DepthPipelineOptions o;
+  o.filter.model = depth::PixelMotionModel::kConstantVelocity;
+  expect_depth_twins(o);
+}
+
 TEST_F(GpuTwin, DepthPipelineEqualsCpuWithTheColourHoleFill) {
   for (const int fill : {1, 3, 8}) {
     SCOPED_TRACE("hole fill " + std::to_string(fill));

@@ -47,6 +47,11 @@ BaselineDepth::BaselineDepth(const CameraSpec& camera, const depth::DepthPipelin
     }
   zs_ = cv::Mat::zeros(size, CV_32FC1);
   ps_ = cv::Mat::zeros(size, CV_32FC1);
+  if (kc_.constant_velocity) {
+    ws_ = cv::Mat::zeros(size, CV_32FC1);
+    p12s_ = cv::Mat::zeros(size, CV_32FC1);
+    p22s_ = cv::Mat::zeros(size, CV_32FC1);
+  }
 }
 
 void BaselineDepth::process(const cv::Mat& raw, const cv::Mat& bgr, cv::Mat& depth, cv::Mat& xyz, cv::Mat& colour) {
@@ -77,6 +82,7 @@ void BaselineDepth::filter(cv::Mat& depth) {
     z_.copyTo(depth);
     return;
   }
+  if (kc_.constant_velocity) return filter_constant_velocity(depth);
   for (int v = 0; v < z_.rows; ++v) {
     const float* mr = z_.ptr<float>(v);
     float* zr = zs_.ptr<float>(v);
@@ -106,6 +112,47 @@ void BaselineDepth::filter(cv::Mat& depth) {
       out[u] = z;
     }
   }
+}
+
+// The constant-velocity filter of temporal_filter.hpp, pixel by pixel: state (z, w), P 2 x 2.
+void BaselineDepth::filter_constant_velocity(cv::Mat& depth) {
+  const float qa = kc_.accel_var;
+  for (int v = 0; v < z_.rows; ++v)
+    for (int u = 0; u < z_.cols; ++u) {
+      const float m = z_.at<float>(v, u);
+      float& z = zs_.at<float>(v, u);
+      float& w = ws_.at<float>(v, u);
+      float& p11 = ps_.at<float>(v, u);
+      float& p12 = p12s_.at<float>(v, u);
+      float& p22 = p22s_.at<float>(v, u);
+      if (m <= 0.0f) {  // no measurement: no depth, no state
+        z = w = p11 = p12 = p22 = 0.0f;
+      } else {
+        const float r = kc_.r_coeff * m * m * m * m;
+        // Prediction: x- = F x, P- = F P F' + Q with F = [1 1; 0 1], Q = qa [1/4 1/2; 1/2 1].
+        const float zp = z + w;
+        const float a11 = p11 + 2.0f * p12 + p22 + qa / 4.0f;
+        const float a12 = p12 + p22 + qa / 2.0f;
+        const float a22 = p22 + qa;
+        const float nu = m - zp;
+        const float s = a11 + r;
+        if (z <= 0.0f || nu * nu > kc_.gate2 * s) {  // no state, or outside the gate: reset
+          z = m;
+          w = 0.0f;
+          p11 = r;
+          p12 = 0.0f;
+          p22 = kc_.velocity_var0;
+        } else {
+          const float k1 = a11 / s, k2 = a12 / s;
+          z = zp + k1 * nu;
+          w = w + k2 * nu;
+          p11 = (1.0f - k1) * a11;
+          p12 = (1.0f - k1) * a12;
+          p22 = a22 - k2 * a12;
+        }
+      }
+      depth.at<float>(v, u) = z;
+    }
 }
 
 // xyz = z (ax, ay, 1).

@@ -3,8 +3,8 @@
 // obvious plain loop where it has none. The stage runs BaselineDepth
 // (rgbdflow/baseline/baseline_depth.hpp, which lists the steps): raw -> corrected metres by a
 // 2048-entry table built once in double (disparity formula, validity bounds, correction
-// polynomial), the per-pixel temporal Kalman filter (temporal_filter.hpp: eqs. 4-6 with the gate)
-// as a naive per-pixel loop, back-projection by cv::multiply + cv::merge, and colour registration
+// polynomial), the per-pixel temporal Kalman filter (temporal_filter.hpp: eqs. 4-6 with the gate,
+// or the constant-velocity pixel model) as a naive per-pixel loop, back-projection by cv::multiply + cv::merge, and colour registration
 // with cv::remap INTER_NEAREST (the nearest colour pixel, as depth.pipeline) on maps computed by
 // a naive per-pixel loop.
 // Differences from depth.pipeline (documented in docs/performance.md):
@@ -20,7 +20,8 @@
 //                             when the frame was not delivered)
 // Params:  validity true, min_depth 0.8, max_depth 4.5, correction true, temporal_filter true,
 //          q_abs 0, q_rel 0.02, gate_sigma 3, sigma_coeff 1.425e-3,
-//          noise_model quantisation_aware|axial, registration true: depth.pipeline's parameters
+//          noise_model quantisation_aware|axial, pixel_model constant_velocity|random_walk,
+//          accel_sigma, velocity_sigma, registration true: depth.pipeline's parameters
 //          (the same declaration, pipeline_stage_base.hpp) without colour_hole_fill
 // Example: {"id": "depth_${camera}", "stage": "baseline.depth"}
 #include "pipeline_stage_base.hpp"  // plugins/depth/src: depth.pipeline's parameters

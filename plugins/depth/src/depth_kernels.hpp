@@ -32,17 +32,48 @@ inline void lut_row(const std::uint16_t* raw, const float* table, std::uint32_t 
   }
 }
 
-// One row of the temporal filter (see temporal_filter.hpp for the equations). m: measurement
-// row, z/p: state rows (updated), out: filtered depth (may alias m).
-inline void kalman_row(const float* m_in, float* z_state, float* p_state, float* out, const KalmanCoefficients& c,
-                       int n) {
+// The per-row loops of the temporal filter work in place: `depth` holds the measured row
+// (0 = invalid) and receives the filtered one. Every pointer is __restrict (the rows are distinct
+// images): GCC vectorises a loop over pointers that may alias only behind run-time overlap
+// checks, which fail when the output is the input (the fused pipeline) and which it gives up on
+// beyond a few pointers (vect-max-version-for-alias-checks): the constant-velocity row, with six
+// pointers, ran scalar and 15x slower.
+
+// One row of the random-walk filter (kalman_pixel); z/p: state rows (updated).
+inline void kalman_row(float* __restrict depth, float* __restrict z_state, float* __restrict p_state,
+                       const KalmanCoefficients& c, int n) {
   for (int i = 0; i < n; ++i) {
     float z = z_state[i], p = p_state[i];
-    kalman_pixel(m_in[i], z, p, c.q_abs, c.q_rel, c.r_coeff, c.gate2);
+    kalman_pixel(depth[i], z, p, c.q_abs, c.q_rel, c.r_coeff, c.gate2);
     z_state[i] = z;
     p_state[i] = p;
-    out[i] = z;
+    depth[i] = z;
   }
+}
+
+// One row of the constant-velocity filter (kalman_cv_pixel): state rows z, w, p11, p12, p22.
+inline void kalman_cv_row(float* __restrict depth, float* __restrict z_state, float* __restrict w_state,
+                          float* __restrict p11_state, float* __restrict p12_state, float* __restrict p22_state,
+                          const KalmanCoefficients& c, int n) {
+  for (int i = 0; i < n; ++i) {
+    float z = z_state[i], w = w_state[i], p11 = p11_state[i], p12 = p12_state[i], p22 = p22_state[i];
+    kalman_cv_pixel(depth[i], z, w, p11, p12, p22, c.accel_var, c.velocity_var0, c.r_coeff, c.gate2);
+    z_state[i] = z;
+    w_state[i] = w;
+    p11_state[i] = p11;
+    p12_state[i] = p12;
+    p22_state[i] = p22;
+    depth[i] = z;
+  }
+}
+
+// One row of the temporal filter with the model of `c`, in place, on the state rows of a
+// TemporalDepthFilter.
+inline void filter_row(const TemporalDepthFilter::StateRow& s, float* depth, const KalmanCoefficients& c, int n) {
+  if (c.constant_velocity)
+    kalman_cv_row(depth, s.z, s.w, s.p, s.p12, s.p22, c, n);
+  else
+    kalman_row(depth, s.z, s.p, c, n);
 }
 
 // One row of back-projection: xyz = z (ax[u], by, 1).

@@ -63,9 +63,7 @@ RGBDFLOW_PIXEL_CLONES void DepthPipeline::process_into(const cv::Mat& raw, const
   for (int v = 0; v < grid_.height; ++v) {
     float* z = want_depth ? depth_out.ptr<float>(v) : row_depth_.data();
     detail::lut_row(raw.ptr<std::uint16_t>(v), table, last, z, w);
-    if (filter_)
-      detail::kalman_row(z, filter_->state_mut().ptr<float>(v), filter_->variance_mut().ptr<float>(v), z,
-                         filter_->coefficients(), w);
+    if (filter_) detail::filter_row(filter_->row(v), z, filter_->coefficients(), w);
     if (want_xyz) detail::back_project_table_row(rays_, v, z, xyz_out.ptr<float>(v), w);
     if (want_colour) {
       registration_->row_indices(v, z, row_filled_.data(), row_index_.data());

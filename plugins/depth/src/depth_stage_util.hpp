@@ -106,6 +106,18 @@ void declare_filter_params(StageSpec<O>& s, Path... path) {
                                     {"axial", DepthNoiseModel::kAxial}},
            path..., &F::noise)
       .describe("measurement variance: k^2 z^4 (+ dz^2 / 12 when quantisation_aware)");
+  s.choice("pixel_model",
+           Choices<PixelMotionModel>{{"random_walk", PixelMotionModel::kRandomWalk},
+                                     {"constant_velocity", PixelMotionModel::kConstantVelocity}},
+           path..., &F::model)
+      .describe("per-pixel model: random_walk (the paper's; q_abs, q_rel) or constant_velocity (depth and its "
+                "rate; accel_sigma, velocity_sigma), which follows a depth ramp without lag");
+  s.param("accel_sigma", path..., &F::accel_sigma)
+      .exclusive_minimum(0)
+      .describe("constant_velocity: std of the depth rate's change per frame, m/frame^2");
+  s.param("velocity_sigma", path..., &F::velocity_sigma)
+      .exclusive_minimum(0)
+      .describe("constant_velocity: std of the depth rate after a reset, m/frame");
 }
 
 // The camera of a per-camera node, or a default Kinect when the node is not per camera (a

@@ -12,7 +12,8 @@
 //          max_depth       number > 0, 4.5 m      upper bound of the measured depth
 //          correction      bool, default true     apply the rig camera's depth correction
 //          temporal_filter bool, default true     per-pixel Kalman filter (docs/algorithms.md §3)
-//          q_abs, q_rel, gate_sigma, sigma_coeff, noise_model   its options (temporal_filter.hpp)
+//          q_abs, q_rel, gate_sigma, sigma_coeff, noise_model, pixel_model (constant_velocity|
+//          random_walk), accel_sigma, velocity_sigma   its options (temporal_filter.hpp)
 //          registration    bool, default true     colour registered to the depth grid (bgr)
 //          colour_hole_fill int px, default 3     colour also for depth holes, from the nearest
 //                                                 valid depth of the row (projection.hpp)

@@ -28,6 +28,36 @@ RGBDFLOW_PIXEL_FN void kalman_pixel(float m, float& z, float& p, float q_abs, fl
   p = p_new;
 }
 
+// One pixel of the constant-velocity temporal filter (see temporal_filter.hpp): state z and its
+// rate w (m per frame) with covariance [p11 p12; p12 p22], updated in place; the filtered depth is
+// the new z. Prediction with F = [1 1; 0 1] and a white acceleration of variance qa per frame^2,
+// Q = qa [1/4 1/2; 1/2 1]; a reset (invalid m, no state, or outside the gate) restarts at
+// z = m, w = 0, P = diag(r, pw0) (all 0 when m is invalid). Branch-free (selects only).
+RGBDFLOW_PIXEL_FN void kalman_cv_pixel(float m, float& z, float& w, float& p11, float& p12, float& p22, float qa,
+                                       float pw0, float r_coeff, float gate2) {
+  const float m2 = m * m;
+  const float r = r_coeff * (m2 * m2);
+  const float zp = z + w;                                      // z- = z + w
+  const float a11 = ((p11 + p12) + (p12 + p22)) + 0.25f * qa;  // P- = F P F' + Q
+  const float a12 = (p12 + p22) + 0.5f * qa;
+  const float a22 = p22 + qa;
+  const float nu = m - zp;
+  const float s = a11 + r;
+  const bool keep = (m > 0.0f) & (z > 0.0f) & (nu * nu <= gate2 * s);
+  const float inv = 1.0f / (s + 1e-30f);
+  const float k1 = a11 * inv, k2 = a12 * inv;  // K = P- H' / s
+  const float z_new = keep ? zp + k1 * nu : m;
+  const float w_new = keep ? w + k2 * nu : 0.0f;
+  const float p11_new = keep ? (1.0f - k1) * a11 : r;  // P = (I - K H) P-
+  const float p12_new = keep ? (1.0f - k1) * a12 : 0.0f;
+  const float p22_new = keep ? a22 - k2 * a12 : (m > 0.0f ? pw0 : 0.0f);
+  z = z_new;
+  w = w_new;
+  p11 = p11_new;
+  p12 = p12_new;
+  p22 = p22_new;
+}
+
 // Registration index of one pixel: for depth z at ray (ax, by, 1) with the row's
 // b = (by R.col1 + R.col2) (b0, b1, b2), p' = R (z ray) + T = z (ax R.col0 + b) + T, projected
 // with the RGB intrinsics and rounded to the nearest pixel (floor(x + 0.5)); the linear index

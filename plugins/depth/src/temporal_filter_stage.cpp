@@ -1,13 +1,15 @@
 // depth.temporal_filter: per-pixel temporal Kalman filter on depth (paper eqs. 2-6 with the
 // process noise, measurement variance from the noise model and innovation gate of
-// docs/algorithms.md §3). Static surfaces are smoothed (about 3.8x lower temporal std with the
-// defaults); a pixel whose measurement leaves the gate, or turns invalid, resets to it, so moving
-// surfaces are followed at once. The state (z, P) per pixel lives in the stage; a tick without a
+// docs/algorithms.md §3; by default each pixel also carries its depth rate, so ramps are followed
+// without lag). Static surfaces are smoothed (about 2.4x lower temporal std at 3 m with the
+// defaults, 3.8x with the paper's random walk); a pixel whose measurement leaves the gate, or turns invalid, resets to it, so moving
+// surfaces are followed at once. The state per pixel lives in the stage; a tick without a
 // frame keeps it.
 // Inputs:  depth  DepthFrame  depth, m (0 = none)
 // Outputs: depth  DepthFrame  filtered depth (xyz, bgr dropped: they would be stale)
 // Params:  q_abs 0 m^2, q_rel 0.02, gate_sigma 3, sigma_coeff 1.425e-3 /m,
-//          noise_model quantisation_aware|axial   (temporal_filter.hpp)
+//          noise_model quantisation_aware|axial, pixel_model constant_velocity|random_walk,
+//          accel_sigma 5e-4 m/frame^2, velocity_sigma 0.02 m/frame   (temporal_filter.hpp)
 // Example: {"id": "tkf_${camera}", "stage": "depth.temporal_filter", "params": {"q_rel": 0.02}}
 #include "depth_stage_util.hpp"
 

@@ -113,7 +113,7 @@ TEST(BaselineDepth, CorrectionIsTheChebyshevSeriesByHandAndMatchesThePipeline) {
 
 TEST(BaselineDepth, SecondFilterUpdateIsTheHandComputedKalmanStep) {
   const auto rig = make_rig({kinect()});
-  StageRunner base(registry(), "baseline.depth", {{"registration", false}}, rig, 0);
+  StageRunner base(registry(), "baseline.depth", {{"registration", false}, {"pixel_model", "random_walk"}}, rig, 0);
   const cv::Mat bgr;
   const int l1 = 900, l2 = 901;  // adjacent levels: inside the gate
   base.run<DepthFrame>(0, {raw_frame(cv::Mat(480, 640, CV_16UC1, cv::Scalar(l1)), bgr)});
@@ -131,12 +131,36 @@ TEST(BaselineDepth, SecondFilterUpdateIsTheHandComputedKalmanStep) {
   EXPECT_NEAR(out->depth.at<float>(479, 639), z, 2e-7 * z);
 }
 
-TEST(BaselineDepth, FilterOverNoisyFramesMatchesDepthPipelinesFilter) {
+TEST(BaselineDepth, SecondConstantVelocityUpdateIsTheHandComputedStep) {
+  const auto rig = make_rig({kinect()});
+  StageRunner base(registry(), "baseline.depth",
+                   {{"registration", false}, {"pixel_model", "constant_velocity"}, {"accel_sigma", 1e-3},
+                    {"velocity_sigma", 0.02}},
+                   rig, 0);
+  const cv::Mat bgr;
+  const int l1 = 900, l2 = 901;
+  base.run<DepthFrame>(0, {raw_frame(cv::Mat(480, 640, CV_16UC1, cv::Scalar(l1)), bgr)});
+  const auto out = base.run<DepthFrame>(1, {raw_frame(cv::Mat(480, 640, CV_16UC1, cv::Scalar(l2)), bgr)});
+  const KinectDisparityModel m;
+  const double m1 = m.depth(l1), m2 = m.depth(l2);
+  const double bf8 = 8 * m.baseline * m.focal;
+  const double c = 1.425e-3 * 1.425e-3 + 1.0 / (12 * bf8 * bf8);
+  const double r1 = c * std::pow(m1, 4), r2 = c * std::pow(m2, 4);
+  // After the first frame: z = m1, w = 0, P = diag(r1, 0.02^2); prediction adds qa [1/4 1/2; 1/2 1].
+  const double qa = 1e-6, a11 = r1 + 0.02 * 0.02 + qa / 4;
+  const double z = m1 + a11 / (a11 + r2) * (m2 - m1);
+  EXPECT_NEAR(out->depth.at<float>(100, 100), z, 2e-7 * z);
+  EXPECT_NEAR(out->depth.at<float>(479, 639), z, 2e-7 * z);
+}
+
+class BaselineFilter : public ::testing::TestWithParam<const char*> {};  // the pixel model
+
+TEST_P(BaselineFilter, OverNoisyFramesMatchesDepthPipelinesFilter) {
   // Five frames of a surface 1-4 m with +-1 level noise (inside the gate), 5 % holes that move,
   // and a block that jumps 40 levels on frame 3 (outside the gate: reset).
   const auto rig = make_rig({kinect()});
-  StageRunner base(registry(), "baseline.depth", {{"registration", false}}, rig, 0);
-  StageRunner fast(registry(), "depth.pipeline", {{"registration", false}}, rig, 0);
+  StageRunner base(registry(), "baseline.depth", {{"registration", false}, {"pixel_model", GetParam()}}, rig, 0);
+  StageRunner fast(registry(), "depth.pipeline", {{"registration", false}, {"pixel_model", GetParam()}}, rig, 0);
   cv::RNG rng(7);
   for (int k = 0; k < 5; ++k) {
     cv::Mat raw(480, 640, CV_16UC1);
@@ -161,6 +185,8 @@ TEST(BaselineDepth, FilterOverNoisyFramesMatchesDepthPipelinesFilter) {
     if (k > 0) EXPECT_GT(smoothed, 200000) << k;  // most pixels are filtered, not reset
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(PixelModel, BaselineFilter, ::testing::Values("random_walk", "constant_velocity"));
 
 TEST(BaselineDepth, UniformColourRegistersAsItselfAndNoDepthIsBlack) {
   cv::Mat raw(480, 640, CV_16UC1, cv::Scalar(900));  // about 2.8 m everywhere

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
+#include <tuple>
 
 namespace rgbdflow::depth {
 namespace {
@@ -31,16 +33,19 @@ cv::Mat random_colour(std::mt19937& rng) {
 
 double max_abs_diff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
 
-class FusedKinect : public ::testing::TestWithParam<int> {};  // the colour hole fill, px
+// The colour hole fill (px) and the per-pixel model.
+class FusedKinect : public ::testing::TestWithParam<std::tuple<int, PixelMotionModel>> {};
 
 TEST_P(FusedKinect, EqualsSeparateSteps) {
   const CameraSpec cam = kinect_camera();
   DepthPipelineOptions options;
-  options.colour_hole_fill = GetParam();
+  options.colour_hole_fill = std::get<0>(GetParam());
+  options.filter.model = std::get<1>(GetParam());
+  options.filter.disparity = cam.disparity;
   DepthPipeline fused(cam, options);
   const DepthLut lut = DepthLut::kinect(cam.disparity, cam.correction, {});
-  TemporalDepthFilter filter(640, 480);
-  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb, false, GetParam());
+  TemporalDepthFilter filter(640, 480, options.filter);
+  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb, false, std::get<0>(GetParam()));
   std::mt19937 rng(11);
   const cv::Mat base = random_raw(rng, 600, 1030);  // includes levels outside 0.8-4.5 m
   for (int k = 0; k < 4; ++k) {
@@ -62,7 +67,15 @@ TEST_P(FusedKinect, EqualsSeparateSteps) {
   EXPECT_GT(cv::countNonZero(fused.colour().reshape(1)), 100000);
 }
 
-INSTANTIATE_TEST_SUITE_P(HoleFill, FusedKinect, ::testing::Values(0, 3));
+INSTANTIATE_TEST_SUITE_P(HoleFillAndModel, FusedKinect,
+                         ::testing::Combine(::testing::Values(0, 3),
+                                            ::testing::Values(PixelMotionModel::kRandomWalk,
+                                                              PixelMotionModel::kConstantVelocity)),
+                         [](const auto& info) {
+                           return "fill" + std::to_string(std::get<0>(info.param)) +
+                                  (std::get<1>(info.param) == PixelMotionModel::kRandomWalk ? "_random_walk"
+                                                                                           : "_constant_velocity");
+                         });
 
 TEST(DepthPipeline, StepsSwitchOffAndOutputsAreSelectable) {
   const CameraSpec cam = kinect_camera();

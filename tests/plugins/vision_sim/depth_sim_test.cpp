@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 namespace rgbdflow::testing {
 namespace {
@@ -45,12 +46,22 @@ sim::SimConfig empty_room() {
 // Central 320 x 240 region (away from the image borders).
 const cv::Rect kCentre(160, 120, 320, 240);
 
-TEST(DepthSim, TemporalFilterSmoothsAStaticWallAt3mAtLeast3x) {
+// The per-pixel model and the least std reduction on a static wall at 3 m: 3x for the random
+// walk (q_rel 0.02: 3.8x in steady state); 2x for the constant-velocity model, whose alpha-beta
+// steady state for lambda = accel_sigma / sigma_z = 5e-4 / 0.0148 gives 2.4x (Kalata 1984).
+struct Smoothing {
+  const char* model;
+  double min_ratio;
+};
+class DepthSimSmoothing : public ::testing::TestWithParam<Smoothing> {};
+
+TEST_P(DepthSimSmoothing, TemporalFilterSmoothsAStaticWallAt3m) {
   const CameraSpec cam = wall_camera(3.0);
   sim::MultiKinectSimulator simulator(empty_room(), {cam});
   const auto rig = make_rig({cam});
   StageRunner raw(vision_registry(), "depth.pipeline", {{"temporal_filter", false}}, rig, 0);
-  StageRunner filtered(vision_registry(), "depth.pipeline", {{"temporal_filter", true}}, rig, 0);
+  StageRunner filtered(vision_registry(), "depth.pipeline",
+                       {{"temporal_filter", true}, {"pixel_model", GetParam().model}}, rig, 0);
   std::vector<sim::SimFrame> frames;
   cv::Mat sum[2], sum2[2], count[2];
   for (int k = 0; k < 2; ++k) {
@@ -87,8 +98,12 @@ TEST(DepthSim, TemporalFilterSmoothsAStaticWallAt3mAtLeast3x) {
   std::cout << "temporal std at 3 m: raw " << std::sqrt(var[0]) * 1e3 << " mm, filtered " << std::sqrt(var[1]) * 1e3
             << " mm, ratio " << ratio << " over " << cv::countNonZero(always_valid) << " pixels\n";
   EXPECT_GT(cv::countNonZero(always_valid), 0.95 * kCentre.area());
-  EXPECT_GE(ratio, 3.0);
+  EXPECT_GE(ratio, GetParam().min_ratio);
 }
+
+INSTANTIATE_TEST_SUITE_P(PixelModel, DepthSimSmoothing,
+                         ::testing::Values(Smoothing{"random_walk", 3.0}, Smoothing{"constant_velocity", 2.0}),
+                         [](const auto& info) { return std::string(info.param.model); });
 
 TEST(DepthSim, ASurfaceStepOf05mIsFollowedWithin2Ticks) {
   const CameraSpec cam = wall_camera(3.0);

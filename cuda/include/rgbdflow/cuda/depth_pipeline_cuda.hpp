@@ -78,6 +78,7 @@ class DepthPipelineCuda {
   float* d_lut_ = nullptr;
   std::uint32_t lut_last_ = 0;
   float *d_z_ = nullptr, *d_p_ = nullptr, *d_ax_ = nullptr, *d_by_ = nullptr;
+  float *d_w_ = nullptr, *d_p12_ = nullptr, *d_p22_ = nullptr;  // constant-velocity pixel model only
   float *d_depth_ = nullptr, *d_xyz_ = nullptr;
   std::uint8_t* d_colour_out_ = nullptr;
   depth::KalmanCoefficients coeff_;

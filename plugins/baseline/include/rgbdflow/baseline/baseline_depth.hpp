@@ -11,7 +11,8 @@
 //                     polynomial, DepthCorrection::corrected), 0 when that is <= 0; plain loop
 //                     (cv::LUT takes 8-bit input only)
 //   filter            the per-pixel temporal Kalman filter (temporal_filter.hpp: eqs. 4-6 with
-//                     the gate) as a naive per-pixel loop, state (z, P) in cv::Mat
+//                     the gate, or the constant-velocity model) as a naive per-pixel loop, state
+//                     (z, P) or (z, w, P 2 x 2) in cv::Mat
 //   back_project      xyz = z (ax, ay, 1) by cv::multiply + cv::merge
 //   registration_maps p' = R (z ray) + T projected with the RGB intrinsics (through the RGB
 //                     lens: OpenCV's model, camera_model.hpp) as a naive per-pixel loop
@@ -43,6 +44,7 @@ class BaselineDepth {
   // The steps of process(), in its order (each reads what the one before left).
   void to_depth(const cv::Mat& raw);  // validity and correction included (in the table)
   void filter(cv::Mat& depth);        // depth = filtered z (or z when the filter is off)
+  void filter_constant_velocity(cv::Mat& depth);  // filter() with the constant-velocity pixel model
   void back_project(const cv::Mat& depth, cv::Mat& xyz);
   void registration_maps(const cv::Mat& depth);
   void remap(const cv::Mat& bgr, cv::Mat& colour);
@@ -62,6 +64,7 @@ class BaselineDepth {
   std::vector<float> table_;  // 2048 entries
   cv::Mat ax_, ay_;           // per-pixel rays (x/z, y/z) of the IR grid
   cv::Mat zs_, ps_;           // the filter's state: z estimate (m) and variance (m^2)
+  cv::Mat ws_, p12s_, p22s_;  // constant velocity: the rate (m per frame), P_12 and P_22
   cv::Mat z_, x_, y_, map_x_, map_y_;
 };
 
