@@ -401,11 +401,11 @@ TEST_F(E2E, PerceptionAblationRunsEveryVariant) {
   ASSERT_EQ(r.code, 0) << r.output;
   const json j = json::parse(read_file(out_ / "tables.json"));
   ASSERT_EQ(j["tables"].size(), 2u);
-  ASSERT_EQ(j["tables"][0]["rows"].size(), 5u);
-  ASSERT_EQ(j["tables"][1]["rows"].size(), 5u);
+  ASSERT_EQ(j["tables"][0]["rows"].size(), 6u);
+  ASSERT_EQ(j["tables"][1]["rows"].size(), 6u);
   for (const auto& row : j["tables"][0]["rows"]) EXPECT_EQ(row["values"].size(), 5u) << row["name"];
   const auto& full = j["tables"][0]["rows"][0];
-  const auto& uncorrected = j["tables"][0]["rows"][4];
+  const auto& uncorrected = j["tables"][0]["rows"][5];
   ASSERT_EQ(uncorrected["name"], "no depth correction");
   EXPECT_GT(uncorrected["values"]["k4"].get<double>(), 3.0 * full["values"]["k4"].get<double>());
 }
