@@ -4,8 +4,10 @@
 // the tick's capture time (the wall time the tick is due); the parent receives them with the
 // subscribe stage's EstimateReceiver (grouping by stamp, deadline 100 ms) and fuses each group
 // with covariance intersection (pkz). Per N it reports the latency from capture stamp to fused
-// estimate (p50, p99: writing N samples, transport, grouping and fusion) and the groups that
-// missed a stream. A rate is sustained when p99 < 5 ms and no group missed a stream.
+// estimate (p50, p99: writing N samples, transport, grouping and fusion), from the last sample's
+// write (DDS source timestamp: transport, grouping and fusion, without the publisher writing the
+// N samples one after the other), from this process taking the last sample (grouping and
+// fusion), and the groups that missed a stream. A rate is sustained when p99 < 5 ms and no group missed a stream.
 //   rgbdflow_bench_distributed [--streams 5,10,25,50,100] [--seconds 5] [--domain 97]
 // With --pose-epoch E it instead listens to rt/rgbdflow/fused_pose of a running rig whose edges
 // capture on the clock epoch_s = E (scripts/distributed-rig.sh with RIG_EPOCH=E): the latency
@@ -137,14 +139,16 @@ int main(int argc, char** argv) {
   dds::TransportOptions t;
   t.domain_id = domain;
   if (pose_epoch > 0) return pose_latency(t, pose_epoch);
-  fmt::print("streams  groups  missed  capture->fused p50 ms  p99 ms  fusion p99 ms  sustained (p99 < 5 ms)\n");
+  fmt::print(
+      "streams  groups  missed  capture->fused p50 ms  p99 ms  last write->fused p50 ms  p99 ms  "
+      "last take->fused p99 ms  fusion p99 ms  sustained (p99 < 5 ms)\n");
   for (const int n : streams) {
     const int ticks = seconds * 30;
     const double start = wall() + 2.0;  // discovery first
     const pid_t child = fork();
     if (child == 0) _exit(publish(t, n, ticks, start));
     int missed = 0;
-    std::vector<double> latency, fusion_ms;
+    std::vector<double> latency, from_write, from_take, fusion_ms;
     {
       dds::ReceiverOptions ro;
       ro.sync.deadline_s = 0.1;
@@ -158,10 +162,13 @@ int main(int argc, char** argv) {
       while (rx.next(g) == dds::EstimateReceiver::Result::kGroup) {
         const double t0 = wall();
         bool all = true;
+        double last_written = 0.0, last_taken = 0.0;
         for (std::size_t c = 0; c < in.size(); ++c) {
           in[c].valid = g.samples[c].has_value();
           all = all && in[c].valid;
           if (!in[c].valid) continue;
+          last_written = std::max(last_written, g.samples[c]->written);
+          last_taken = std::max(last_taken, g.samples[c]->received);
           const TrackEstimate& e = *g.samples[c]->estimate;
           in[c].mean = e.x.head<3>();
           in[c].covariance = e.P.topLeftCorner<3, 3>();
@@ -172,14 +179,17 @@ int main(int argc, char** argv) {
         const double t1 = wall();
         if (!all) ++missed;
         latency.push_back((t1 - g.stamp) * 1000);
+        from_write.push_back((t1 - last_written) * 1000);
+        from_take.push_back((t1 - last_taken) * 1000);
         fusion_ms.push_back((t1 - t0) * 1000);
       }
     }
     int status = 0;
     waitpid(child, &status, 0);
     const double p99 = percentile(latency, 0.99);
-    fmt::print("{:7d}  {:6d}  {:6d}  {:21.3f}  {:6.3f}  {:13.3f}  {}\n", n, latency.size(), missed,
-               percentile(latency, 0.5), p99, percentile(fusion_ms, 0.99),
+    fmt::print("{:7d}  {:6d}  {:6d}  {:21.3f}  {:6.3f}  {:24.3f}  {:6.3f}  {:23.3f}  {:13.3f}  {}\n", n,
+               latency.size(), missed, percentile(latency, 0.5), p99, percentile(from_write, 0.5),
+               percentile(from_write, 0.99), percentile(from_take, 0.99), percentile(fusion_ms, 0.99),
                p99 < 5.0 && missed == 0 && static_cast<int>(latency.size()) >= ticks ? "yes" : "no");
   }
   return 0;

@@ -36,6 +36,8 @@ double EstimateReceiver::now() const {
 }
 
 void EstimateReceiver::drain(double t) {
+  const double wall =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   for (std::size_t c = 0; c < readers_.size(); ++c) {
     Reader<CameraEstimateMsg>& r = *readers_[c];
     TopicCounts& k = topics_[c];
@@ -66,6 +68,8 @@ void EstimateReceiver::drain(double t) {
                        r.topic(), problem);
         return;
       }
+      e.written = static_cast<double>(info.source_timestamp) * 1e-9;
+      e.received = wall;
       newest_stamp_ = std::max(newest_stamp_, e.stamp);
       const double stamp = e.stamp;
       const std::uint64_t tick = e.tick;

@@ -224,9 +224,19 @@ TEST(DdsReceiver, MalformedSampleIsCountedAndTheValidOnesAroundItUsed) {
   std::vector<double> stamps;
   dds::EstimateReceiver::Sync::Group g;
   const auto t0 = std::chrono::steady_clock::now();
+  auto unix_now = [] {
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  };
+  const double spawned = unix_now();
   while (r.next(g) == dds::EstimateReceiver::Result::kGroup) {
     ASSERT_TRUE(g.samples[0]);
     stamps.push_back(g.stamp);
+    // When the other process wrote it (DDS's source timestamp, the same host's clock) and when
+    // the receiver took it: after the writer started, in that order, before now.
+    const double written = g.samples[0]->written, taken = g.samples[0]->received;
+    EXPECT_GE(written, spawned - 0.001);
+    EXPECT_LE(written, taken + 0.001);
+    EXPECT_LE(taken, unix_now());
   }
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(25));
   int status = 0;

@@ -63,6 +63,10 @@ struct ReceivedEstimate {
   std::uint64_t tick = 0;
   double stamp = 0.0;
   std::shared_ptr<TrackEstimate> estimate;  // stamp set; its truth set when has_truth
+  // Set by EstimateReceiver (0 otherwise), Unix time in s: when the writer wrote the sample (the
+  // writer's clock: DDS's source timestamp) and when this process took it from the reader.
+  double written = 0.0;
+  double received = 0.0;
 };
 ReceivedEstimate from_camera_estimate(const CameraEstimateMsg& m);
 
