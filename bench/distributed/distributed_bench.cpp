@@ -7,7 +7,9 @@
 // estimate (p50, p99: writing N samples, transport, grouping and fusion), from the last sample's
 // write (DDS source timestamp: transport, grouping and fusion, without the publisher writing the
 // N samples one after the other), from this process taking the last sample (grouping and
-// fusion), and the groups that missed a stream. A rate is sustained when p99 < 5 ms and no group missed a stream.
+// fusion), and the groups that missed a stream. A rate is sustained when the fusion process's
+// latency (last write -> fused) has p99 < 5 ms and no group missed a stream; capture -> fused
+// adds this one publisher writing the N samples back to back, which N hosts would not.
 //   rgbdflow_bench_distributed [--streams 5,10,25,50,100] [--seconds 5] [--domain 97]
 // With --pose-epoch E it instead listens to rt/rgbdflow/fused_pose of a running rig whose edges
 // capture on the clock epoch_s = E (scripts/distributed-rig.sh with RIG_EPOCH=E): the latency
@@ -141,7 +143,7 @@ int main(int argc, char** argv) {
   if (pose_epoch > 0) return pose_latency(t, pose_epoch);
   fmt::print(
       "streams  groups  missed  capture->fused p50 ms  p99 ms  last write->fused p50 ms  p99 ms  "
-      "last take->fused p99 ms  fusion p99 ms  sustained (p99 < 5 ms)\n");
+      "last take->fused p99 ms  fusion p99 ms  sustained (write->fused p99 < 5 ms)\n");
   for (const int n : streams) {
     const int ticks = seconds * 30;
     const double start = wall() + 2.0;  // discovery first
@@ -190,7 +192,8 @@ int main(int argc, char** argv) {
     fmt::print("{:7d}  {:6d}  {:6d}  {:21.3f}  {:6.3f}  {:24.3f}  {:6.3f}  {:23.3f}  {:13.3f}  {}\n", n,
                latency.size(), missed, percentile(latency, 0.5), p99, percentile(from_write, 0.5),
                percentile(from_write, 0.99), percentile(from_take, 0.99), percentile(fusion_ms, 0.99),
-               p99 < 5.0 && missed == 0 && static_cast<int>(latency.size()) >= ticks ? "yes" : "no");
+               percentile(from_write, 0.99) < 5.0 && missed == 0 && static_cast<int>(latency.size()) >= ticks ? "yes"
+                                                                                                             : "no");
   }
   return 0;
 }
