@@ -95,7 +95,7 @@ int pose_latency(const dds::TransportOptions& t, double epoch) {
   dds::Reader<dds::RosPoseWithCovarianceStamped> r(p, "rt/rgbdflow/fused_pose", qos());
   dds::WaitSet ws(p);
   ws.attach(r);
-  std::vector<double> ms;
+  std::vector<double> ms, written_ms;  // capture -> received; capture -> written by the fusion
   double last = wall();
   while (wall() - last < (ms.empty() ? 60.0 : 3.0)) {
     ws.wait(0.2);
@@ -103,16 +103,23 @@ int pose_latency(const dds::TransportOptions& t, double epoch) {
       if (!i.valid_data) return;
       const double now = wall();
       last = now;
-      ms.push_back((now - (epoch + m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)) * 1000);
+      const double capture = epoch + m.header.stamp.sec + m.header.stamp.nanosec * 1e-9;
+      ms.push_back((now - capture) * 1000);
+      written_ms.push_back((static_cast<double>(i.source_timestamp) * 1e-9 - capture) * 1000);
     });
   }
   fmt::print("fused poses {}  capture -> fused pose received: p50 {:.2f} ms  p99 {:.2f} ms  max {:.2f} ms\n", ms.size(),
              percentile(ms, 0.5), percentile(ms, 0.99), percentile(ms, 1.0));
+  fmt::print("capture -> fused pose written (DDS source timestamp): p50 {:.2f} ms  p99 {:.2f} ms\n",
+             percentile(written_ms, 0.5), percentile(written_ms, 0.99));
   if (ms.size() > 30) {
     const std::vector<double> steady(ms.begin() + 30, ms.end());
     fmt::print("after the first second ({} poses): p50 {:.2f} ms  p99 {:.2f} ms  max {:.2f} ms\n", steady.size(),
                percentile(steady, 0.5), percentile(steady, 0.99), percentile(steady, 1.0));
   }
+  fmt::print("the first second, pose by pose (ms):");
+  for (std::size_t k = 0; k < std::min<std::size_t>(30, ms.size()); ++k) fmt::print(" {:.0f}", ms[k]);
+  fmt::print("\n");
   return ms.empty() ? 1 : 0;
 }
 
