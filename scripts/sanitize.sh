@@ -3,12 +3,19 @@
 # (build-asan, Debug with -O1, -fsanitize=address,undefined, RGBDFLOW_NO_MULTIVERSIONING: the
 # target_clones resolvers of the per-pixel kernels crash under ASan at plugin load), then CTest.
 #
-#   scripts/sanitize.sh                  build everything, run the whole suite
+#   scripts/sanitize.sh                  build everything, run the whole suite but the tests
+#                                        labelled realtime (below)
 #   scripts/sanitize.sh -R 'core|e2e'    extra arguments go to ctest (a subset)
+#   scripts/sanitize.sh -L realtime      the realtime tests alone
 #   RGBDFLOW_COMPONENTS="core;tests/core" scripts/sanitize.sh   build a subset of the tree
 #
 # Any sanitizer report fails its test (halt_on_error). TBB's own worker threads are not
-# instrumented; LeakSanitizer is on. The GPU suites skip themselves without a device.
+# instrumented; LeakSanitizer is on. The GPU suites skip themselves without a device. Tests
+# labelled realtime (the distributed rig's edges at 30 Hz, the live view's rate of poses) expect
+# rates this build, several times slower, does not reach: they are left out unless the
+# arguments name labels (-L); run that way they fail on their rates, and their processes' logs
+# are what to read for reports. Tests of memory growth and allocation counts skip themselves,
+# and waits stretch (tests/support/sanitizers.hpp).
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ensure_packages
 
@@ -33,4 +40,6 @@ export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1:abort_on_err
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 cd "$ASAN_BUILD"
 log "running the test suite under ASan + UBSan"
-ctest --output-on-failure -j "$JOBS" --timeout 1800 "$@"
+labels=(-LE realtime)
+for a in "$@"; do case "$a" in -L | -LE | --label-regex | --label-exclude) labels=() ;; esac; done
+ctest --output-on-failure -j "$JOBS" --timeout 1800 "${labels[@]}" "$@"

@@ -1,5 +1,6 @@
 // Executor: tick order through serial stages, joins by tick with "no measurement" messages,
 // flat memory over 100,000 ticks, cancellation by an exception, the stop flag.
+#include "sanitizers.hpp"
 #include "test_stages.hpp"
 #include "test_util.hpp"
 
@@ -82,6 +83,8 @@ TEST_F(ExecutorTest, FiveWayJoinByTickWithNoMeasurementTicks) {
 }
 
 TEST_F(ExecutorTest, MemoryStaysFlatOver100000Ticks) {
+  if (test_support::kUnderAddressSanitizer)
+    GTEST_SKIP() << "AddressSanitizer's quarantine keeps freed memory resident: RSS grows by design";
   // Five parallel chains joined by tick; RSS sampled at 20,000 and at 100,000 ticks.
   std::string g = kFiveWay;
   g.replace(g.find("\"frames\": 300"), 13, "\"frames\": 100001");

@@ -42,13 +42,14 @@ if(TARGET rgbdflow-dds)
     add_test(NAME e2e.distributed_rig_${mode}
       COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/distributed_rig_test.sh" ${mode} "${PROJECT_SOURCE_DIR}"
               "$<TARGET_FILE:rgbdflow>" ${domain} "${CMAKE_CURRENT_BINARY_DIR}/distributed_${mode}")
-    set_tests_properties(e2e.distributed_rig_${mode} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
+    # LABELS realtime: the edges must keep 30 Hz (scripts/sanitize.sh leaves these out).
+    set_tests_properties(e2e.distributed_rig_${mode} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS realtime)
   endforeach()
   # An edge killed (SIGKILL) and restarted while the rig runs.
   add_test(NAME e2e.distributed_kill_edge
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/distributed_kill_test.sh" "${PROJECT_SOURCE_DIR}"
             "$<TARGET_FILE:rgbdflow>" 93 "${CMAKE_CURRENT_BINARY_DIR}/distributed_kill")
-  set_tests_properties(e2e.distributed_kill_edge PROPERTIES TIMEOUT 180)
+  set_tests_properties(e2e.distributed_kill_edge PROPERTIES TIMEOUT 180 LABELS realtime)
 endif()
 
 # Issue 15's hostile inputs and random signals, replayed with the CLI.

@@ -1,6 +1,7 @@
 // End-to-end: the rgbdflow command on the shipped graphs, as a user runs it. Each test checks a
 // claim of the README or the issues against ground truth or an independent run.
 #include "cli_util.hpp"
+#include "sanitizers.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -199,7 +200,8 @@ TEST_F(E2E, ValidateReportsABrokenCrossParameterRuleWithItsPointer) {
 TEST_F(E2E, SigtermStopsARunLikeCtrlCWithCompleteOutputs) {
   // What timeout, docker stop and systemd send: the run stops, flushes and says it was interrupted.
   const Result r = shell("\"$RGBDFLOW\" run graphs/five_kinect.json -q --frames 1000000 --out '" + out_.string() +
-                         "' & pid=$!; sleep 3; kill -TERM $pid; wait $pid");
+                         "' & pid=$!; sleep " + std::to_string(3 * test_support::kTimeScale) +
+                         "; kill -TERM $pid; wait $pid");
   EXPECT_EQ(r.code, 128 + 15) << r.output;
   EXPECT_NE(r.output.find("stopped after"), std::string::npos) << r.output;
   expect_complete_outputs_of_a_stopped_run();
@@ -329,13 +331,15 @@ TEST_F(E2E, RecordingPlayedBackGivesTheSameResultsAsTheSimulator) {
 }
 
 TEST_F(E2E, CtrlCStopsARunWithinASecondWithCompleteOutputs) {
-  // SIGINT after 3 s of an endless run (frames 0 = until stopped).
+  // SIGINT after 3 s of an endless run (frames 0 = until stopped; times stretched under the
+  // sanitizers, tests/support/sanitizers.hpp).
+  const double scale = test_support::kTimeScale;
   const auto t0 = std::chrono::steady_clock::now();
   const Result r = shell("\"$RGBDFLOW\" run graphs/five_kinect.json -q --frames 1000000 --out '" + out_.string() +
-                         "' & pid=$!; sleep 3; kill -INT $pid; wait $pid");
+                         "' & pid=$!; sleep " + std::to_string(3 * scale) + "; kill -INT $pid; wait $pid");
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(r.code, 130) << r.output;  // interrupted: 128 + SIGINT, outputs complete
-  EXPECT_LT(secs, 3.0 + 1.0) << r.output;
+  EXPECT_LT(secs, (3.0 + 1.0) * scale) << r.output;
   EXPECT_NE(r.output.find("stopped after"), std::string::npos) << r.output;
   expect_complete_outputs_of_a_stopped_run();
 }

@@ -7,8 +7,14 @@ set -euo pipefail
 src="$1"; build="$2"
 tmp="$(mktemp -d)"; trap 'rm -rf "$tmp"' EXIT
 cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
+# The build's own compiler and linker flags (empty in a normal build; -fsanitize=... in
+# scripts/sanitize.sh's, whose instrumented SDK an uninstrumented test program cannot load).
+cache_value() { sed -n "s/^$1:[A-Z]*=//p" "$build/CMakeCache.txt"; }
 cmake -S "$src/examples/out_of_tree_stage" -B "$tmp/example" -G Ninja -DCMAKE_BUILD_TYPE=Release \
-      -DCMAKE_PREFIX_PATH="$tmp/prefix" >/dev/null
+      -DCMAKE_PREFIX_PATH="$tmp/prefix" -DCMAKE_CXX_FLAGS="$(cache_value CMAKE_CXX_FLAGS)" \
+      -DCMAKE_EXE_LINKER_FLAGS="$(cache_value CMAKE_EXE_LINKER_FLAGS)" \
+      -DCMAKE_SHARED_LINKER_FLAGS="$(cache_value CMAKE_SHARED_LINKER_FLAGS)" \
+      -DCMAKE_MODULE_LINKER_FLAGS="$(cache_value CMAKE_MODULE_LINKER_FLAGS)" >/dev/null
 cmake --build "$tmp/example" >/dev/null
 # The stage's unit test on the installed SDK's StageRunner.
 mkdir -p "$tmp/unit"

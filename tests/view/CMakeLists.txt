@@ -15,6 +15,9 @@ if(TARGET rgbdflow-view AND RGBDFLOW_NODE AND RGBDFLOW_NPM)
     set_tests_properties(view.${t} PROPERTIES FIXTURES_REQUIRED view_npm TIMEOUT 180 RUN_SERIAL TRUE
                                               SKIP_RETURN_CODE 77)
   endforeach()
+  # They expect the main job's live rate of poses (LABELS realtime: scripts/sanitize.sh leaves
+  # them out, as its build runs several times slower).
+  set_tests_properties(view.bad_input view.browser PROPERTIES LABELS realtime)
   # The browser test's screenshot is a test artifact: build/tests/view/browser/live-view.png.
 else()
   message(STATUS "  live view tests: skipped (node and npm not found)")

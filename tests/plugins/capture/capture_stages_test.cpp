@@ -25,19 +25,30 @@ namespace {
 namespace fs = std::filesystem;
 using capture::PlaybackStage;
 
-PlaybackStage* g_last_playback = nullptr;
+// capture.playback, its corrupt_frames() kept when the run destroys it (the executor owns the
+// stage; a pointer to it would dangle after the run).
+std::optional<std::uint64_t> g_last_corrupt_frames;
+class KeepCorruptCount final : public Stage {
+ public:
+  ~KeepCorruptCount() override { g_last_corrupt_frames = stage_.corrupt_frames(); }
+  void configure(const nlohmann::json& params, const StageContext& context) override {
+    static_cast<Stage&>(stage_).configure(params, context);  // the JSON entry (StageOf parses it)
+  }
+  void process(StageIO& io) override { stage_.process(io); }
+  void finish() override { stage_.finish(); }
+  std::optional<std::uint64_t> frames_available() const override { return stage_.frames_available(); }
+  bool more() const override { return stage_.more(); }
+
+ private:
+  PlaybackStage stage_;
+};
 
 class CaptureStages : public ::testing::Test {
  protected:
   CaptureStages() {
     registry_.add<capture::SimulatorStage>();
-    registry_.add(
-        [] {
-          auto s = std::make_unique<PlaybackStage>();
-          g_last_playback = s.get();
-          return std::unique_ptr<Stage>(std::move(s));
-        },
-        stage_info_of<PlaybackStage>());
+    registry_.add([] { return std::unique_ptr<Stage>(std::make_unique<KeepCorruptCount>()); },
+                  stage_info_of<PlaybackStage>());
     registry_.add<io::RecorderStage>();
     registry_.add<io::CsvStage>();
     registry_.add<CollectorStage>();
@@ -149,12 +160,15 @@ TEST_F(CaptureStages, SimulatorOnASharedClockStartsAtTheTickDueNow) {
                                         std::to_string(epoch) + R"(}},
               {"id": "keep", "stage": "test.collect"}],
     "edges": ["sim.frames -> keep.frames", "sim.truth -> keep.truth"]})");
+  const double ended = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   ASSERT_FALSE(r.failed) << r.error;
   const auto& c = collected();
   ASSERT_EQ(c.frames.size(), 3u);
   const auto first = static_cast<std::uint64_t>(std::lround(c.truth[0]->stamp * 30));
+  // At least the tick due when the run was set up, at most the one due when it ended (slow
+  // builds such as the sanitizers' take seconds to configure).
   EXPECT_GE(first, 60u);
-  EXPECT_LE(first, 90u);
+  EXPECT_LE(first, static_cast<std::uint64_t>((ended - epoch) * 30) + 1);
   const Rig rig = load_rig(dir_.path() / "lab5.json");
   capture::sim::SimConfig cfg;
   cfg.seed = 5;
@@ -224,8 +238,8 @@ TEST_F(CaptureStages, CorruptFrameNamesFileAndFrameAndSkipCorruptCountsIt) {
   collected().clear();
   r = run("p.json", play, {"play.skip_corrupt=true"});
   ASSERT_FALSE(r.failed) << r.error;
-  ASSERT_NE(g_last_playback, nullptr);
-  EXPECT_EQ(g_last_playback->corrupt_frames(), 1u);
+  ASSERT_TRUE(g_last_corrupt_frames.has_value());
+  EXPECT_EQ(*g_last_corrupt_frames, 1u);
   const auto& c = collected();
   ASSERT_EQ(c.frames.size(), 12u);
   EXPECT_FALSE(c.frames[7][3]->delivered);

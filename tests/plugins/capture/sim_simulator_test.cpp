@@ -160,11 +160,23 @@ TEST(Simulator, MarkerCentresLandOnYellowAndTheirDepth) {
   cams[0].ir_to_rgb.R = Eigen::AngleAxisd(2.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
   MultiKinectSimulator sim(cfg, cams);
   std::vector<SimFrame> out;
+  // Whether every marker's 5 x 5 depth patch and 3 x 3 colour patch lie inside the images.
+  auto patches_inside = [&](const GroundTruth& g, const CameraSpec& cam) {
+    for (int m = 0; m < 3; ++m) {
+      const Eigen::Vector3d p_ir = cam.sim.true_camera_to_world.inverse().apply(g.markers[m]);
+      const Eigen::Vector2d ir = cam.ir.project(p_ir), rgb = cam.rgb.project(cam.ir_to_rgb.apply(p_ir));
+      if (ir.x() < 3 || ir.y() < 3 || ir.x() > cam.ir.width - 4 || ir.y() > cam.ir.height - 4) return false;
+      if (rgb.x() < 2 || rgb.y() < 2 || rgb.x() > cam.rgb.width - 3 || rgb.y() > cam.rgb.height - 3) return false;
+    }
+    return true;
+  };
   for (int c = 0; c < 5; ++c) {
-    const std::uint64_t t = tick_seeing_all(sim, c);
+    const CameraSpec& cam = cams[c];
+    std::uint64_t t = tick_seeing_all(sim, c);
+    for (int tries = 0; tries < 3000 && !patches_inside(sim.truth(t), cam); ++tries) t = tick_seeing_all(sim, c, t + 1);
+    ASSERT_TRUE(patches_inside(sim.truth(t), cam)) << "camera " << c << " never sees the markers away from the border";
     sim.render(t, out);
     const GroundTruth g = sim.truth(t);
-    const CameraSpec& cam = cams[c];
     for (int m = 0; m < 3; ++m) {
       const Eigen::Vector3d p_ir = cam.sim.true_camera_to_world.inverse().apply(g.markers[m]);
       const Eigen::Vector2d uv = cam.ir.project(p_ir);

@@ -2,17 +2,9 @@
 // malloc, operator new ends in malloc), forwarding to the __libc_ entry points. Not under
 // AddressSanitizer, which interposes them itself (allocation_counting() is then false).
 #include "alloc_counter.hpp"
+#include "sanitizers.hpp"
 
-#if defined(__SANITIZE_ADDRESS__)
-#define RGBDFLOW_ALLOC_COUNTER 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define RGBDFLOW_ALLOC_COUNTER 0
-#endif
-#endif
-#ifndef RGBDFLOW_ALLOC_COUNTER
-#define RGBDFLOW_ALLOC_COUNTER 1
-#endif
+#define RGBDFLOW_ALLOC_COUNTER (!RGBDFLOW_UNDER_ASAN)
 
 #include <atomic>
 #include <cstddef>
