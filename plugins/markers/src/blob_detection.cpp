@@ -125,12 +125,16 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
   cv::Mat labels = labels_(window_);
   threshold_hsv(bgr(window_), range_, hsv, mask);
   cv::Mat* binary = &mask;
+  // BORDER_ISOLATED: the window is all there is. Without it OpenCV's morphology reads the parent
+  // buffer's pixels around a window view, which hold another frame's mask or were never written
+  // (valgrind: uninitialised values reaching connectedComponentsWithStats).
+  constexpr int kBorder = cv::BORDER_CONSTANT | cv::BORDER_ISOLATED;
   if (!kernel_.empty()) {
-    cv::morphologyEx(mask, opened, cv::MORPH_OPEN, kernel_);
+    cv::morphologyEx(mask, opened, cv::MORPH_OPEN, kernel_, {-1, -1}, 1, kBorder);
     binary = &opened;
   }
   if (!close_kernel_.empty()) {
-    cv::morphologyEx(*binary, closed, cv::MORPH_CLOSE, close_kernel_);
+    cv::morphologyEx(*binary, closed, cv::MORPH_CLOSE, close_kernel_, {-1, -1}, 1, kBorder);
     binary = &closed;
   }
   const int n = cv::connectedComponentsWithStats(*binary, labels, stats_, centroids_, 8, CV_32S, cv::CCL_BBDT);
