@@ -16,6 +16,8 @@
 // from each pose's capture time (E + header.stamp) to its arrival, the whole pipeline end to end,
 // until no pose came for 3 s.
 //   rgbdflow_bench_distributed --pose-epoch E [--domain 73]
+#include "../options.hpp"
+
 #include <rgbdflow/dds/convert.hpp>
 #include <rgbdflow/dds/entities.hpp>
 #include <rgbdflow/dds/receiver.hpp>
@@ -130,20 +132,25 @@ int main(int argc, char** argv) {
   int seconds = 5;
   std::uint32_t domain = 97;
   double pose_epoch = 0;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--streams") {
-      streams.clear();
-      std::stringstream in(v);
-      for (std::string s; std::getline(in, s, ',');) streams.push_back(std::stoi(s));
-    } else if (a == "--seconds") {
-      seconds = std::stoi(v);
-    } else if (a == "--pose-epoch") {
-      pose_epoch = std::stod(v);
-    } else if (a == "--domain") {
-      domain = static_cast<std::uint32_t>(std::stoi(v));
-    }
-  }
+  const int status = bench::parse_options(
+      argc, argv, "[--streams 5,10,25,50,100] [--seconds S] [--domain D] | --pose-epoch E [--domain D]",
+      [&](const std::string& a, const std::string& v) {
+        if (a == "--streams") {
+          streams.clear();
+          std::stringstream in(v);
+          for (std::string s; std::getline(in, s, ',');) streams.push_back(std::stoi(s));
+        } else if (a == "--seconds") {
+          seconds = std::stoi(v);
+        } else if (a == "--pose-epoch") {
+          pose_epoch = std::stod(v);
+        } else if (a == "--domain") {
+          domain = static_cast<std::uint32_t>(std::stoul(v));
+        } else {
+          return false;
+        }
+        return true;
+      });
+  if (status >= 0) return status;
   spdlog::set_level(spdlog::level::warn);
   dds::TransportOptions t;
   t.domain_id = domain;

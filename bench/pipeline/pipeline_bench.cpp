@@ -19,6 +19,7 @@
 // The preloaded graph runs at in_flight 1 (five_kinect.json's) and 2, each set explicitly: with a
 // source that never waits (preload) a tick's latency is about in_flight / throughput, so
 // in_flight sets the p99 latency; the cameras of one tick still run in parallel at in_flight 1.
+#include "../options.hpp"
 #include "bench_util.hpp"
 
 #include <rgbdflow/executor.hpp>
@@ -123,24 +124,24 @@ int main(int argc, char** argv) {
   std::uint64_t ticks = 200, long_ticks = 10000;
   int repeat = 3, threads = 0;
   fs::path recording;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--ticks")
-      ticks = std::stoull(v);
-    else if (a == "--repeat")
-      repeat = std::stoi(v);
-    else if (a == "--long")
-      long_ticks = std::stoull(v);
-    else if (a == "--recording")
-      recording = v;
-    else if (a == "--threads")
-      threads = std::stoi(v);
-    else {
-      std::fprintf(stderr, "usage: %s [--ticks N] [--repeat R] [--long N (0: skip)] [--recording DIR] [--threads T]\n",
-                   argv[0]);
-      return 2;
-    }
-  }
+  const int status = bench::parse_options(
+      argc, argv, "[--ticks N] [--repeat R] [--long N (0: skip)] [--recording DIR] [--threads T]",
+      [&](const std::string& a, const std::string& v) {
+        if (a == "--ticks")
+          ticks = std::stoull(v);
+        else if (a == "--repeat")
+          repeat = std::stoi(v);
+        else if (a == "--long")
+          long_ticks = std::stoull(v);
+        else if (a == "--recording")
+          recording = v;
+        else if (a == "--threads")
+          threads = std::stoi(v);
+        else
+          return false;
+        return true;
+      });
+  if (status >= 0) return status;
   spdlog::set_level(spdlog::level::err);  // the filters' per-run warnings are not benchmark output
   cv::setNumThreads(1);                   // parallelism is the graph's (cameras in parallel), as in the CLI
   std::optional<tbb::global_control> gc;

@@ -9,6 +9,7 @@
 // shared: the load average is printed with every run.
 //
 //   build/bench/pipeline/rgbdflow_bench_view [--ticks 300] [--repeat 7] [--image-fps 5]
+#include "../options.hpp"
 #include "bench_util.hpp"
 
 #include <rgbdflow/executor.hpp>
@@ -117,19 +118,19 @@ int main(int argc, char** argv) {
   std::uint64_t ticks = 300;
   int repeat = 7;
   double image_fps = 5.0;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--ticks")
-      ticks = std::stoull(v);
-    else if (a == "--repeat")
-      repeat = std::stoi(v);
-    else if (a == "--image-fps")
-      image_fps = std::stod(v);
-    else {
-      std::fprintf(stderr, "usage: %s [--ticks N] [--repeat R] [--image-fps F]\n", argv[0]);
-      return 2;
-    }
-  }
+  const int status = bench::parse_options(argc, argv, "[--ticks N] [--repeat R] [--image-fps F]",
+                                          [&](const std::string& a, const std::string& v) {
+                                            if (a == "--ticks")
+                                              ticks = std::stoull(v);
+                                            else if (a == "--repeat")
+                                              repeat = std::stoi(v);
+                                            else if (a == "--image-fps")
+                                              image_fps = std::stod(v);
+                                            else
+                                              return false;
+                                            return true;
+                                          });
+  if (status >= 0) return status;
   spdlog::set_level(spdlog::level::err);
   cv::setNumThreads(1);  // as in the CLI: the graph's parallelism is the cameras'
   std::printf("load average at start: %s (other processes share these cores)\n", loadavg().c_str());
