@@ -42,7 +42,7 @@ TemporalDepthFilter::TemporalDepthFilter(int width, int height, const TemporalFi
       z_(height, width, CV_32FC1, cv::Scalar(0)),
       p_(height, width, CV_32FC1, cv::Scalar(0)) {
   if (c_.constant_velocity)
-    for (cv::Mat* m : {&w_, &p12_, &p22_}) m->create(height, width, CV_32FC1), m->setTo(0);
+    for (cv::Mat* m : {&w_, &p12_, &p22_}) *m = cv::Mat::zeros(height, width, CV_32FC1);
 }
 
 void TemporalDepthFilter::reset() {
@@ -59,10 +59,12 @@ RGBDFLOW_PIXEL_CLONES void TemporalDepthFilter::update(const cv::Mat& in, cv::Ma
   if (in.type() != CV_32FC1 || in.size() != z_.size())
     throw std::invalid_argument("temporal filter: input must be CV_32FC1 of " + std::to_string(z_.cols) + "x" +
                                 std::to_string(z_.rows));
-  if (out.data != in.data) out.create(in.size(), CV_32FC1);
+  // The rows are filtered in place: into out, a row copied from in first unless out is in.
+  const bool in_place = out.data == in.data;
+  if (!in_place) out.create(in.size(), CV_32FC1);
   for (int v = 0; v < in.rows; ++v) {
     float* o = out.ptr<float>(v);
-    if (out.data != in.data) std::memcpy(o, in.ptr<float>(v), sizeof(float) * static_cast<std::size_t>(in.cols));
+    if (!in_place) std::memcpy(o, in.ptr<float>(v), sizeof(float) * static_cast<std::size_t>(in.cols));
     detail::filter_row(row(v), o, c_, in.cols);
   }
 }
