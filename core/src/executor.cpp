@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <oneapi/tbb/flow_graph.h>
+#include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
 #include <cmath>
@@ -256,9 +257,27 @@ struct Executor::Impl {
         if (auto avail = n->stage->frames_available()) limit = limit ? std::min(*limit, *avail) : *avail;
       }
     }
+    warm_up();
     build_flow_graph();
     std::lock_guard lock(g_live_mutex);  // last: a constructor that throws registers nothing
     for (auto& n : nodes) g_live_stages[n->stage.get()] = [this] { return statistics(); };
+  }
+
+  // Every stage's warm_up(), in parallel (which also starts the executor's worker threads).
+  void warm_up() {
+    std::mutex m;
+    std::string first_error;
+    oneapi::tbb::parallel_for(std::size_t{0}, nodes.size(), [&](std::size_t i) {
+      Node& n = *nodes[i];
+      try {
+        n.stage->warm_up();
+      } catch (const std::exception& ex) {
+        std::lock_guard lock(m);
+        if (first_error.empty())
+          first_error = fmt::format("node '{}' (stage {}) failed to warm up: {}", n.spec->id, n.spec->stage, ex.what());
+      }
+    });
+    if (!first_error.empty()) throw std::runtime_error(first_error);
   }
 
   void fail(const Node& n, std::uint64_t tick, const std::string& what) {

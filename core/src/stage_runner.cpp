@@ -31,6 +31,7 @@ StageRunner::StageRunner(const Registry& registry, const std::string& stage, con
   in_.assign(layout_.input_slots, nullptr);
   out_.assign(layout_.output_slots, nullptr);
   stage_->configure(full, ctx_);
+  stage_->warm_up();
 }
 
 StageRunner::~StageRunner() {

@@ -90,6 +90,7 @@ class PipelineCudaStage final : public depth::PipelineStageBase<PinnedMatPool> {
     pipeline_->submit_into(raw, colour, depth, xyz, bgr);
     pipeline_->wait();
   }
+  void reset_filter() override { pipeline_->reset_filter(); }
 
  private:
   std::unique_ptr<DepthPipelineCuda> pipeline_;  // destroyed before the base's pinned pools

@@ -1,5 +1,6 @@
 // Executor: tick order through serial stages, joins by tick with "no measurement" messages,
-// flat memory over 100,000 ticks, cancellation by an exception, the stop flag.
+// flat memory over 100,000 ticks, cancellation by an exception, the stop flag, warm-up before
+// the first tick.
 #include "sanitizers.hpp"
 #include "test_stages.hpp"
 #include "test_util.hpp"
@@ -109,6 +110,28 @@ TEST_F(ExecutorTest, ExceptionCancelsTheRunAndNamesNodeStageAndTick) {
   EXPECT_LT(o.sink_ticks.size(), 57u + 1);
   EXPECT_LT(r.ticks, 400u);
   EXPECT_EQ(o.finished.load(), 4);  // finish() ran on every stage
+}
+
+TEST_F(ExecutorTest, EveryStageWarmsUpOnceAfterAllAreConfiguredAndBeforeTheFirstTick) {
+  const RunResult r = run(kJitterChain, {}, {"src.fail_at=-1"});
+  ASSERT_FALSE(r.failed) << r.error;
+  auto& o = observations();
+  ASSERT_EQ(o.warm_ups.size(), 2u);  // a and b, once each
+  for (const auto& [configured, processed] : o.warm_ups) {
+    EXPECT_EQ(configured, 2);  // both pass stages configured before either warms up
+    EXPECT_EQ(processed, 0);   // and no tick yet
+  }
+  EXPECT_EQ(o.processed.load(), 800);  // 400 ticks through a and b
+}
+
+TEST_F(ExecutorTest, AFailedWarmUpNamesTheNodeAndRunsNoTick) {
+  try {
+    run(kJitterChain, {}, {"b.fail_warm_up=true"});
+    FAIL() << "expected the executor to refuse the graph";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "node 'b' (stage test.pass) failed to warm up: warm-up failed on purpose");
+  }
+  EXPECT_EQ(observations().processed.load(), 0);
 }
 
 TEST_F(ExecutorTest, DropTickGoesOn) {

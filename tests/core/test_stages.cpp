@@ -75,13 +75,23 @@ class PassStage final : public Stage {
         .input<TestValue>("in")
         .output<TestValue>("out")
         .param("jitter_us", Param::integer(0).minimum(0))
-        .param("fail_at", Param::integer(-1));
+        .param("fail_at", Param::integer(-1))
+        .param("fail_warm_up", Param::boolean(false));
   }
   void configure(const nlohmann::json& p, const StageContext&) override {
     jitter_ = p["jitter_us"];
     fail_at_ = p["fail_at"];
+    fail_warm_up_ = p["fail_warm_up"];
+    ++observations().configured;
+  }
+  void warm_up() override {
+    auto& o = observations();
+    std::lock_guard lock(o.mutex);
+    o.warm_ups.push_back({o.configured.load(), o.processed.load()});
+    if (fail_warm_up_) throw std::runtime_error("warm-up failed on purpose");
   }
   void process(StageIO& io) override {
+    ++observations().processed;
     if (static_cast<std::int64_t>(io.tick()) == fail_at_) throw std::runtime_error("pass failed on purpose");
     if (jitter_ > 0)
       std::this_thread::sleep_for(std::chrono::microseconds((io.tick() * 7919) % static_cast<std::uint64_t>(jitter_)));
@@ -93,6 +103,7 @@ class PassStage final : public Stage {
 
  private:
   std::int64_t jitter_ = 0, fail_at_ = -1;
+  bool fail_warm_up_ = false;
 };
 
 // test.sink: stateful; records the order of ticks.

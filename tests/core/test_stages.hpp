@@ -34,6 +34,10 @@ struct Observations {
   std::atomic<int> finished{0};            // finish() calls
   std::atomic<bool>* stop_flag = nullptr;  // test.sink sets it at stop_at
   std::vector<long> rss_kb;                // test.sink samples at sample_ticks
+  // test.pass: configure() and process() calls, and at each warm_up() call how many of each
+  // had been made by then.
+  std::atomic<int> configured{0}, processed{0};
+  std::vector<std::pair<int, int>> warm_ups;
   void reset() {
     std::lock_guard lock(mutex);
     sink_ticks.clear();
@@ -42,6 +46,9 @@ struct Observations {
     finished = 0;
     stop_flag = nullptr;
     rss_kb.clear();
+    configured = 0;
+    processed = 0;
+    warm_ups.clear();
   }
 };
 Observations& observations();

@@ -307,6 +307,12 @@ class RGBDFLOW_API Stage {
   virtual void configure(const nlohmann::json& params, const StageContext& context) = 0;
   virtual void process(StageIO& io) = 0;
   virtual void finish() {}
+  // Called once after every stage of the graph is configured and before the first tick, stages
+  // in parallel on the executor's threads: a stage makes here what its first tick would otherwise
+  // make (buffers of the frame size, touched; one-time tables of the libraries it calls), so that
+  // the first tick costs what the next ones do and a real-time run's first outputs are not late.
+  // It must not change what the stage computes or emits. Default: nothing.
+  virtual void warm_up() {}
   // Sources: how many ticks they can deliver (playback of a recording), or nullopt (live,
   // simulator: as many as asked).
   virtual std::optional<std::uint64_t> frames_available() const { return std::nullopt; }

@@ -66,6 +66,9 @@ class SimulatorStage final : public StageOf<SimulatorOptions> {
   void declare(StageSpec<SimulatorOptions>& s) override;
   void configure(const SimulatorOptions& options, const StageContext& ctx) override;
   void process(StageIO& io) override;
+  // Renders tick 0 once into the first frame slot: its images and the renderer's code are warm
+  // for the first tick (a frame depends only on its tick, not on the frames rendered before it).
+  void warm_up() override { sim_->render(0, free_slot()); }
 
   std::size_t pool_size() const { return pool_.size(); }
 

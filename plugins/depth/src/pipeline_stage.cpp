@@ -51,6 +51,7 @@ class PipelineStage final : public PipelineStageBase<stage::MatPool> {
   void run(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth, cv::Mat& xyz, cv::Mat& bgr) override {
     pipeline_->process_into(raw, colour, depth, xyz, bgr);
   }
+  void reset_filter() override { pipeline_->reset_filter(); }
   bool regions_supported() const override { return true; }
   std::shared_ptr<const DepthRegions> regions_for(const cv::Mat& colour) override {
     return std::make_shared<const RegionProjector>(pipeline_->registration(), colour);

@@ -74,6 +74,30 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
     build(camera_, registration_);
   }
 
+  // One frame without depth (and black colour) through the chain into images of the pools, then
+  // the filter forgets it: the first tick finds its buffers made and touched, and the chain's
+  // code and tables used once.
+  void warm_up() override {
+    const Intrinsics& grid = built_for_.depth_registered ? built_for_.rgb : built_for_.ir;
+    if (grid.width <= 0 || grid.height <= 0) return;
+    const cv::Size size(grid.width, grid.height);
+    const bool scaled = built_for_.depth_scale > 0.0;
+    const cv::Mat raw(size, CV_16UC1, cv::Scalar(scaled ? 0 : KinectDisparityModel::kNoDisparity));
+    cv::Mat depth = depth_pool_.acquire(size, CV_32FC1), xyz, bgr, unused;
+    if (built_colour_ && on_demand_) {
+      run(raw, cv::Mat(), depth, unused, unused);
+    } else {
+      xyz = xyz_pool_.acquire(size, CV_32FC3);
+      cv::Mat colour;
+      if (built_colour_) {
+        colour = cv::Mat::zeros(built_for_.rgb.height, built_for_.rgb.width, CV_8UC3);
+        bgr = bgr_pool_.acquire(size, CV_8UC3);
+      }
+      run(raw, colour, depth, xyz, built_colour_ ? bgr : unused);
+    }
+    reset_filter();
+  }
+
   void process(StageIO& io) override {
     const auto frame = io.get(frame_);
     auto out = derived_message<DepthFrame>(frame);
@@ -106,6 +130,8 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   virtual void make_pipeline(const CameraSpec& camera, const DepthPipelineOptions& options) = 0;
   // Runs it on one frame, writing into the given images (only depth when built on demand).
   virtual void run(const cv::Mat& raw, const cv::Mat& colour, cv::Mat& depth, cv::Mat& xyz, cv::Mat& bgr) = 0;
+  // Forgets the temporal filter's state (the next frame resets every pixel).
+  virtual void reset_filter() = 0;
   // Whether the stage can attach on-demand colour and xyz (regions_for) instead of computing them.
   virtual bool regions_supported() const { return false; }
   // The on-demand colour and xyz of the frame just run, with its raw colour.

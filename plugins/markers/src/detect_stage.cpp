@@ -49,8 +49,13 @@ class DetectStage final : public DetectStageBase {
   }
 
  protected:
-  void configure_detector(const MarkerDetectorOptions& options, const StageContext&) override {
+  void configure_detector(const MarkerDetectorOptions& options, const StageContext& ctx) override {
     detector_.emplace(options);  // checks the ranges and limits
+    if (ctx.camera >= 0) {
+      const CameraSpec camera = ctx.camera_spec();
+      const Intrinsics& grid = camera.depth_registered ? camera.rgb : camera.ir;
+      grid_ = cv::Size(grid.width, grid.height);
+    }
     const BlobFilter& f = options.filter;
     // Coarse hits to the full-resolution window: every pixel of a blob lies within
     // (kernel - 1) + close pixels of a hit, and its opening and closing read kernel / 2 +
@@ -58,6 +63,19 @@ class DetectStage final : public DetectStageBase {
     pad_ = 2 * (std::max(f.kernel_size, 1) + std::max(f.close_size, 1)) + 4;
   }
   bool reads_regions() const override { return true; }
+
+  // The buffers of a frame of the camera's depth grid made and touched, and one full-frame search
+  // of a black frame (no blob, so no pose and no track): OpenCV's colour conversion, morphology
+  // and labelling have run once.
+  void warm_up() override {
+    if (grid_.empty()) return;
+    bgr_ = cv::Mat::zeros(grid_, CV_8UC3);
+    xyz_ = cv::Mat::zeros(grid_, CV_32FC3);
+    detector_->detect(bgr_, xyz_, cv::Rect());
+    coarse_ = cv::Mat::zeros((grid_.height + coarse_step() - 1) / coarse_step(),
+                             (grid_.width + coarse_step() - 1) / coarse_step(), CV_8UC3);
+    threshold_hsv(coarse_, detector_->options().range, coarse_hsv_, coarse_mask_);
+  }
 
   const MarkerDetection& detect(const DepthFrame& frame, const cv::Rect& window) override {
     const cv::Size size = frame.bgr.empty() ? frame.depth.size() : frame.bgr.size();
@@ -115,6 +133,7 @@ class DetectStage final : public DetectStageBase {
   std::optional<MarkerDetector> detector_;
   MarkerDetection none_;  // a search without candidates: no markers, pose invalid
   int pad_ = 16;
+  cv::Size grid_;  // the camera's depth grid (empty: not a per-camera node)
   cv::Mat bgr_, xyz_;  // on-demand colour and xyz, full size, valid inside the window searched
   cv::Mat coarse_, coarse_hsv_, coarse_mask_;
 };

@@ -1,12 +1,14 @@
 // The depth stages run by hand: registration pinned against hand-computed pixels (the R, T
 // convention p' = R p + T, IR -> RGB), dropouts, the validity stage against the fused pipeline
-// on every raw level, and the TUM fixed-point format through depth.pipeline.
+// on every raw level, the TUM fixed-point format through depth.pipeline, and depth.pipeline's
+// warm-up (a frame run and forgotten before the first tick) changing none of its frames.
 #include "plugin_registry.hpp"
 
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/testing/stage_runner.hpp>
 
 #include <rgbdflow/depth/depth_lut.hpp>
+#include <rgbdflow/depth/depth_pipeline.hpp>
 
 #include <gtest/gtest.h>
 
@@ -194,6 +196,31 @@ TEST(DepthStages, ValidityRejectsInvertedBounds) {
     EXPECT_STREQ(e.what(),
                  "node valid_k0: /params/min_depth = 3.0. Violated constraint: min_depth < max_depth "
                  "(stage depth.validity)");
+  }
+}
+
+TEST(DepthStages, AWarmedUpPipelineGivesTheFramesOfOneThatNeverRan) {
+  // StageRunner warms depth.pipeline up as the executor does; the class DepthPipeline made here
+  // never ran. A plane approaching 3 mm a frame, with a ramp across it, so that the temporal
+  // filter's state (depth and rate) matters from the second frame on.
+  const auto rig = make_rig({hand_camera()});
+  StageRunner stage(vision_registry(), "depth.pipeline", {{"full_frame", true}}, rig, 0);
+  depth::DepthPipelineOptions o;
+  o.filter.disparity = hand_camera().disparity;
+  depth::DepthPipeline fresh(hand_camera(), o);
+  cv::Mat bgr(480, 640, CV_8UC3);
+  cv::randu(bgr, 0, 256);
+  for (std::uint64_t t = 0; t < 4; ++t) {
+    auto f = colour_frame(bgr);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 640; ++u)
+        f->depth.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(760 + u / 64 + 2 * t + ((u + v + t) % 3));
+    const auto out = stage.run<DepthFrame>(t, {f});
+    fresh.process(f->depth, f->bgr);
+    ASSERT_GT(cv::countNonZero(fresh.depth()), 640 * 480 / 2) << "the plane is in range";
+    EXPECT_EQ(cv::norm(out->depth, fresh.depth(), cv::NORM_INF), 0.0) << "tick " << t;
+    EXPECT_EQ(cv::norm(out->xyz, fresh.xyz(), cv::NORM_INF), 0.0) << "tick " << t;
+    EXPECT_EQ(cv::norm(out->bgr, fresh.colour(), cv::NORM_INF), 0.0) << "tick " << t;
   }
 }
 

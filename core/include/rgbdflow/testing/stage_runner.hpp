@@ -4,7 +4,8 @@
 // The runner takes the stage from a Registry (load your plugin library into it first), validates
 // the inline JSON parameters exactly as a graph file's would be (schema, defaults, cross-parameter
 // rules; an InputError names the pointer as "/nodes/0/params/..." of "test.json"), configures the
-// stage with a rig and a camera like a graph node, and then runs one tick at a time on the input
+// stage with a rig and a camera like a graph node and warms it up (Stage::warm_up) as the
+// executor does, and then runs one tick at a time on the input
 // messages you hand it, one per input port (per camera on a per-camera port). After each tick it
 // checks that every output port (every camera of a per-camera output) was emitted exactly once,
 // as the executor does, and throws std::logic_error naming the port otherwise. It depends on no
