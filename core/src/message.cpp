@@ -234,6 +234,7 @@ void TrackEstimate::write_payload(BinaryWriter& w) const {
   w.put_matrix(rotation);
   w.put<double>(distance);
   w.put_matrix(K);
+  w.put<double>(measurement_share);
   put_truth(w, truth);
 }
 std::shared_ptr<Message> TrackEstimate::read_payload(BinaryReader& r) {
@@ -246,6 +247,7 @@ std::shared_ptr<Message> TrackEstimate::read_payload(BinaryReader& r) {
   e->rotation = r.get_matrix<Eigen::Matrix3d>();
   e->distance = r.get<double>();
   e->K = r.get_matrix<Eigen::Matrix3d>();
+  e->measurement_share = r.get<double>();
   e->truth = get_truth(r);
   return e;
 }
@@ -353,6 +355,7 @@ nlohmann::json TrackEstimate::fields() const {
   for (int i = 0; i < 3; ++i) j[std::string("p_") + names[i] + names[i]] = P(i, i);
   put3(j, "meas_", measurement);
   j["k_trace"] = K.trace();
+  j["measurement_share"] = measurement_share;
   put_truth_fields(j, truth);
   return j;
 }

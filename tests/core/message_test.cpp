@@ -51,7 +51,9 @@ TEST(Messages, TrackAndFusedEstimatesRoundTrip) {
   e.P(0, 5) = 0.1;
   e.distance = 2.5;
   e.K = Eigen::Matrix3d::Identity() * 1e-4;
+  e.measurement_share = 0.375;
   auto b = round_trip(e);
+  EXPECT_EQ(b->measurement_share, 0.375);
   EXPECT_EQ(b->x, e.x);
   EXPECT_EQ(b->P, e.P);
   EXPECT_EQ(b->K, e.K);

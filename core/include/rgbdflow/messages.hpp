@@ -134,6 +134,11 @@ struct RGBDFLOW_API TrackEstimate final : MessageOf<TrackEstimate> {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // last measured orientation
   double distance = 0.0;                                   // |position|: distance from the camera, m (Z_n)
   Eigen::Matrix3d K = Eigen::Matrix3d::Zero();             // the camera's residual covariance K_n
+  // The share of P's position block that comes from the measurement noise, in [0, 1]: that part
+  // of the error is the camera's own (independent of the other cameras'); the rest comes from
+  // the motion model, which every camera's filter follows alike, so fusion treats it as shared.
+  // 1 (the default): all of it is the camera's own.
+  double measurement_share = 1.0;
   std::shared_ptr<const GroundTruth> truth;
 
   void write_payload(BinaryWriter& w) const override;

@@ -52,6 +52,7 @@ CameraEstimateMsg to_camera_estimate(const TrackEstimate& e, const std::string& 
   to_row_major(e.rotation, m.rotation);
   m.distance = e.distance;
   to_row_major(e.K, m.k);
+  m.measurement_share = e.measurement_share;
   m.has_truth = e.truth && e.truth->valid;
   if (m.has_truth) {
     const GroundTruth& t = *e.truth;
@@ -82,6 +83,7 @@ ReceivedEstimate from_camera_estimate(const CameraEstimateMsg& m) {
   from_row_major(m.rotation, e->rotation);
   e->distance = m.distance;
   from_row_major(m.k, e->K);
+  e->measurement_share = m.measurement_share;
   if (m.has_truth) {
     auto t = std::make_shared<GroundTruth>();
     t->stamp = r.stamp;
@@ -120,6 +122,8 @@ std::string estimate_problem(const CameraEstimateMsg& m, int expected_index) {
   if (!all_finite(m.covariance, 36)) return "non-finite covariance";
   if (!all_finite(m.k, 9) || !all_finite(m.measurement, 3) || !all_finite(m.rotation, 9) || !std::isfinite(m.distance))
     return "non-finite K, measurement, rotation or distance";
+  if (!(m.measurement_share >= 0.0 && m.measurement_share <= 1.0))
+    return fmt::format("measurement_share {} is not in [0, 1]", m.measurement_share);
   Eigen::Matrix<double, 6, 6> P;
   from_row_major(m.covariance, P);
   const double scale = P.cwiseAbs().maxCoeff();

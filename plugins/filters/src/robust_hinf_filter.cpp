@@ -114,7 +114,8 @@ RobustHinfFilter::RobustHinfFilter(RobustHinfParams params) : p_(std::move(param
   pt_reset_max_ = s2 > 0 ? (p_.pt_bound_fraction > 0 ? p_.pt_bound_fraction : 0.5) * a / s2 : inf;
 
   const auto sq = [](Eigen::MatrixXd& m, int r, int c) { m.setZero(r, c); };
-  for (auto* m : {&Ptinv_, &Rainv_, &Ra_, &R1inv_, &R2_, &F1_, &Pinv_, &T_, &Fh_, &P_next_, &Pt_next_, &nn1_, &nn2_}) {
+  for (auto* m : {&Ptinv_, &Rainv_, &Ra_, &R1inv_, &R2_, &F1_, &Pinv_, &T_, &Fh_, &P_next_, &Pt_next_, &nn1_, &nn2_,
+                  &transition_}) {
     sq(*m, n_, n_);
   }
   sq(H1_, m_, n_);
@@ -278,11 +279,13 @@ std::uint32_t RobustHinfFilter::robust_step(const Eigen::VectorXd* y) {
     G_ = Gt_.transpose();       // G = A Rt^-1         (eq. 39)
     Fh_ = F1_;
     Fh_.noalias() -= G_ * H1_;  // Fh = F1 - G H1      (eq. 41)
+    transition_ = Fh_;
     x_next_.noalias() = Fh_ * x_;
     x_next_.noalias() += G_ * (*y);            // xhat+ = Fh xhat + G y
     P_next_.noalias() -= G_ * A_.transpose();  // - A Rt^-1 A^T       (eq. 30)
   } else {
     G_.setZero();
+    transition_ = F1_;
     x_next_.noalias() = F1_ * x_;  // limit R -> inf: G = 0
   }
   P_next_.diagonal().array() += p_.eps;
@@ -376,9 +379,10 @@ void RobustHinfFilter::fallback_step(const Eigen::VectorXd* y, std::uint32_t fai
       nn1_.noalias() = Fh_ * P_;
       P_next_.noalias() = nn1_ * Fh_.transpose();
       mn_.noalias() = R22_ * A_.transpose();
-      P_next_.noalias() += A_ * mn_;  // Pf (Joseph form)
-      G_.noalias() = F * A_;          // predictor gain F K
-      x_.noalias() = F * x_next_;     // xhat+ = F xf
+      P_next_.noalias() += A_ * mn_;    // Pf (Joseph form)
+      G_.noalias() = F * A_;            // predictor gain F K
+      transition_.noalias() = F * Fh_;  // xhat+ = F (I - K H) xhat + F K y
+      x_.noalias() = F * x_next_;       // xhat+ = F xf
       nn1_.noalias() = F * P_next_;
       P_next_.noalias() = nn1_ * F.transpose();
       measured = true;
@@ -386,6 +390,7 @@ void RobustHinfFilter::fallback_step(const Eigen::VectorXd* y, std::uint32_t fai
   }
   if (!measured) {
     G_.setZero();
+    transition_ = F;
     x_next_.noalias() = F * x_;
     x_.swap(x_next_);
     nn1_.noalias() = F * P_;

@@ -37,6 +37,12 @@ TrackFilter::TrackFilter(const TrackFilterConfig& config) : c_(config), y_(3) {
   xt_ = Eigen::VectorXd::Zero(n_);
   Ps_ = Eigen::MatrixXd::Identity(n_, n_);
   Pt_ = Eigen::MatrixXd::Identity(n_, n_);
+  Pm_ = Eigen::MatrixXd::Zero(n_, n_);
+  Pe_ = Eigen::MatrixXd::Identity(n_, n_);
+  A_ = Eigen::MatrixXd::Zero(n_, n_);
+  W_ = Eigen::MatrixXd::Zero(n_, n_);
+  BR_ = Eigen::MatrixXd::Zero(n_, 3);
+  H_ = Eigen::MatrixXd::Identity(3, n_);
   // Build once so that a configuration the filters reject fails here, not at the first tick.
   if (c_.kind != FilterKind::kNone) {
     xs_(2) = 2.0;
@@ -89,6 +95,9 @@ void TrackFilter::start(const Eigen::Vector3d& p) {
   Ps_.block<3, 3>(3, 3).diagonal().setConstant(c_.init_velocity_sigma * c_.init_velocity_sigma);
   if (n_ == 9) Ps_.block<3, 3>(6, 6).diagonal().setConstant(c_.init_acceleration_sigma * c_.init_acceleration_sigma);
   build(xs_, Ps_, nullptr, p);
+  Pe_ = Ps_;
+  Pm_.setZero();
+  Pm_.topLeftCorner<3, 3>() = Ps_.topLeftCorner<3, 3>();  // the position is the measurement's
   tracking_ = true;
   coast_ = 0;
   out_.valid = true;
@@ -96,6 +105,27 @@ void TrackFilter::start(const Eigen::Vector3d& p) {
   out_.initialised = true;
   out_.x = xs_.head<6>();
   out_.P = Ps_.topLeftCorner<6, 6>();
+  out_.measurement_share = 1.0;
+}
+
+void TrackFilter::propagate_error_parts(const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q) {
+  W_.noalias() = A * Pm_;
+  Pm_.noalias() = W_ * A.transpose();
+  W_.noalias() = A * Pe_;
+  Pe_.noalias() = W_ * A.transpose();
+  if (B != nullptr) {
+    BR_.noalias() = *B * R_;
+    W_.noalias() = BR_ * B->transpose();
+    Pm_ += W_;
+    Pe_ += W_;
+  }
+  if (add_q) Pe_ += Q_;
+}
+
+double TrackFilter::position_share(const Eigen::MatrixXd& Pm, const Eigen::MatrixXd& Pe) {
+  const double e = Pe.topLeftCorner<3, 3>().trace();
+  if (!(e > 0)) return 1.0;
+  return std::clamp(Pm.topLeftCorner<3, 3>().trace() / e, 0.0, 1.0);
 }
 
 void TrackFilter::prior() {
@@ -138,6 +168,25 @@ void TrackFilter::emit_current() {
   }
   out_.x = xs_.head<6>();
   out_.P = Ps_.topLeftCorner<6, 6>();
+  // The error parts at the output's time, stepped as x and P were (W_ and A_ as workspace).
+  if (kf_ && c_.output_predicted) {
+    W_.noalias() = F_ * Pm_;
+    A_.noalias() = W_ * F_.transpose();  // F Pm F^T
+    W_.noalias() = F_ * Pe_;
+    Pt_.noalias() = W_ * F_.transpose();
+    Pt_ += Q_;  // F Pe F^T + Q
+    out_.measurement_share = position_share(A_, Pt_);
+  } else if (rf_ && !c_.output_predicted) {
+    // e_k = F^-1 (e_{k+1|k} - w_k): Pm F^-1-conjugated, Pe less Q first.
+    W_.noalias() = Finv_ * Pm_;
+    A_.noalias() = W_ * Finv_.transpose();
+    Pt_ = Pe_ - Q_;
+    W_.noalias() = Finv_ * Pt_;
+    Pt_.noalias() = W_ * Finv_.transpose();
+    out_.measurement_share = position_share(A_, Pt_);
+  } else {
+    out_.measurement_share = position_share(Pm_, Pe_);
+  }
 }
 
 const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
@@ -195,10 +244,15 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
     }
     y_ = p;
     if (kf_) {
+      propagate_error_parts(F_, nullptr, true);  // the predict above
       kf_->update(y_);
+      A_.setIdentity();
+      A_.noalias() -= kf_->gain() * H_;  // I - K H
+      propagate_error_parts(A_, &kf_->gain(), false);
     } else {
       rf_->step(y_);
       note_rf_status();
+      propagate_error_parts(rf_->transition(), &rf_->gain(), true);  // xhat+ = A xhat + G y
     }
     coast_ = 0;
     out_.measured = true;
@@ -215,6 +269,7 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
       rf_->predict_only();
       note_rf_status();
     }
+    propagate_error_parts(kf_ ? F_ : rf_->transition(), nullptr, true);
   }
   emit_current();
   return out_;

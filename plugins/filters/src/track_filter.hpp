@@ -41,6 +41,25 @@
 //   output_predicted = true gives the one-step prediction instead: RF its raw state x_{k+1|k},
 //   P; KF F x_{k|k}, F P F^T + Q.
 //   none: x = [y, 0], P = blockdiag(R, sv^2 I3), valid only on ticks with a measurement.
+//
+// Measurement share (TrackOutput::measurement_share, docs/algorithms.md §8): the filter also
+// carries two parts of its estimation error. Both filters are linear in the measurements,
+// xhat+ = A xhat + B y, so the part of the error that the measurement noise v drives follows
+// A e - B v exactly (its covariance Pm: the camera's own, since other cameras' noise is
+// independent); the rest comes from the robot's motion (process noise w, the initial velocity),
+// which every camera's filter follows alike. Pe is the whole error's covariance under the
+// nominal model, e+ = (F - B H) e + w - B v. Per step:
+//   KF predict: Pm = F Pm F^T,            Pe = F Pe F^T + Q
+//   KF update:  Pm = A Pm A^T + K R K^T,  Pe = A Pe A^T + K R K^T,   A = I - K H
+//   RF step:    Pm = A Pm A^T + G R G^T,  Pe = A Pe A^T + G R G^T + Q,  A = the step's own
+//               transition (RobustHinfFilter::transition: F1 - G H1, the fallback's F - G H)
+//   no measurement: Pm = A Pm A^T, Pe = A Pe A^T + Q (KF: A = F; RF: its transition)
+//   (re)start: Pe = P0, Pm = P0 with the velocity (and acceleration) blocks zero
+// and measurement_share = tr Pm / tr Pe over the position block, at the output's time (the same
+// steps back or forward as x and P), in [0, 1]. The model's R and Q are used as they are
+// (measurement_scale included): the share is the model's own split of its error. For the RF,
+// Pe leaves out the bias its robustness terms add (F1 - F acting on the state), so its share is
+// that of its noise-driven error.
 #pragma once
 
 #include <rgbdflow/filters/kalman_filter.hpp>
@@ -92,6 +111,7 @@ struct TrackOutput {
   bool initialised = false;       // this tick (re)started the track
   Vector6d x = Vector6d::Zero();  // [p v], whatever the model
   Matrix6d P = Matrix6d::Identity();
+  double measurement_share = 1.0;  // of P's position block, from the measurement noise (above)
 };
 
 class TrackFilter {
@@ -126,6 +146,10 @@ class TrackFilter {
   void prior();  // xs_, Ps_ = the filter's state and covariance
   void note_rf_status();
   void emit_current();
+  // Pm_, Pe_ through one step x+ = A x + B y (B null: no measurement); Q added to Pe_ when asked.
+  void propagate_error_parts(const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q);
+  // tr(Pm) / tr(Pe) over the position block, in [0, 1].
+  static double position_share(const Eigen::MatrixXd& Pm, const Eigen::MatrixXd& Pe);
 
   TrackFilterConfig c_;
   MotionModel model_;
@@ -135,6 +159,9 @@ class TrackFilter {
   // a product.
   Eigen::VectorXd xs_, xt_;
   Eigen::MatrixXd Ps_, Pt_;
+  // The error's measurement-driven part and the whole under the nominal model (see the header
+  // comment), and their workspace.
+  Eigen::MatrixXd Pm_, Pe_, A_, W_, BR_, H_;
   std::unique_ptr<KalmanFilter> kf_;
   std::unique_ptr<RobustHinfFilter> rf_;
   bool tracking_ = false;

@@ -97,6 +97,7 @@ void TrackStage::process(StageIO& io) {
   if (o.valid) {
     e->x = o.x;
     e->P = covariance_scale_ * o.P;
+    e->measurement_share = o.measurement_share;
     e->distance = o.x.head<3>().norm();
   }
   e->rotation = rotation_;

@@ -5,7 +5,7 @@
 //                    cameras used; valid=false when no camera has an estimate)
 // Params:  rule      trace_information|improved_fast|optimal|p|pk|pkz, default pkz (the paper's
 //                    eq. 52 with the 1/(N-1) normalisation; pkz adds Z_n in m to traces in m^2)
-//          covariance independent|intersection, default independent: the reported P
+//          covariance split|independent|intersection, default split: the reported P
 //                    (fusion_stage.hpp; the fused mean is the same)
 //          hold_last bool, default false (fusion_stage.hpp)
 // Example: {"id": "fusion", "stage": "fusion.ci", "params": {"rule": "pkz"}}

@@ -78,6 +78,9 @@ void CovarianceIntersection::prepare(std::span<const CameraEstimate> inputs, Fus
     if (e.covariance.rows() != d || e.covariance.cols() != d) {
       bad_input(i, "covariance must be " + std::to_string(d) + "x" + std::to_string(d));
     }
+    if (e.shared.size() != 0 && (e.shared.rows() != d || e.shared.cols() != d || !e.shared.allFinite())) {
+      bad_input(i, "shared covariance must be empty or a finite " + std::to_string(d) + "x" + std::to_string(d));
+    }
     if (d_ == 0) d_ = d;
     if (d != d_) {
       bad_input(i,
@@ -260,6 +263,7 @@ void CovarianceIntersection::fuse(std::span<const CameraEstimate> inputs, Fusion
       out.mean = e.mean;
       out.covariance = e.covariance;
       out.covariance_independent = e.covariance;
+      out.covariance_split = e.covariance;
       out.weights[static_cast<std::size_t>(used_[best])] = 1.0;
       return;
     }
@@ -322,6 +326,22 @@ void CovarianceIntersection::combine(std::span<const CameraEstimate> inputs, Fus
   for (std::size_t j = 0; j < k; ++j) tmp_ += (w_[j] * w_[j]) * info_[j];
   tmp2_.noalias() = tmp_ * out.covariance;  // two products, no temporary
   out.covariance_independent.noalias() = out.covariance * tmp2_;
+  // Shared parts S_n: cov(sum G_n s_n) <= sum G_n S_n G_n^T / omega_n for any correlation of the
+  // s_n (omega_n = w_n / sum w, CI's argument), so each adds (1 / omega_n - 1) G_n S_n G_n^T =
+  // w_n (W - w_n) P I_n S_n I_n P to the independent covariance.
+  out.covariance_split = out.covariance_independent;
+  double W = 0;
+  for (std::size_t j = 0; j < k; ++j) W += w_[j];
+  for (std::size_t j = 0; j < k; ++j) {
+    const Eigen::MatrixXd& S = inputs[static_cast<std::size_t>(used_[j])].shared;
+    const double c = w_[j] * (W - w_[j]);
+    if (S.size() == 0 || !(c > 0)) continue;
+    tmp2_.noalias() = info_[j] * S;
+    tmp_.noalias() = tmp2_ * info_[j];
+    tmp2_.noalias() = out.covariance * tmp_;
+    tmp_.noalias() = tmp2_ * out.covariance;
+    out.covariance_split += c * tmp_;
+  }
 }
 
 void transform_to_world(const RigidTransform& tf, Eigen::VectorXd& mean, Eigen::MatrixXd& covariance) {

@@ -15,12 +15,14 @@ void FusionStage::declare(StageSpec<FusionStageOptions>& s) {
   s.param("hold_last", &FusionStageOptions::hold_last)
       .describe("with no camera: carry the last fused position (valid=false)");
   s.choice("covariance",
-           Choices<FusedCovariance>{{"independent", FusedCovariance::kIndependent},
+           Choices<FusedCovariance>{{"split", FusedCovariance::kSplit},
+                                    {"independent", FusedCovariance::kIndependent},
                                     {"intersection", FusedCovariance::kIntersection}},
            &FusionStageOptions::covariance)
       .describe(
-          "reported covariance: of the fused position with independent camera errors, or the rule's own "
-          "(CI: a bound for any correlation)");
+          "reported covariance on measured ticks: of the fused position with each camera's error split into its "
+          "own part (measurement noise, extrinsics) and a part shared with the other cameras (the motion model's), "
+          "with all camera errors independent, or the rule's own (CI: a bound for any correlation)");
   s.param("max_coast_s", &FusionStageOptions::max_coast_s)
       .minimum(0)
       .describe("s of prediction without any camera measuring, after which the track is lost (not reported)");
@@ -67,16 +69,23 @@ void FusionStage::process(StageIO& io) {
     in.mean = e->x.head<3>();
     in.covariance = e->P.topLeftCorner<3, 3>();
     transform_to_world(T, in);  // R x + T, R P R^T
+    // The motion model's share of the track's covariance may be shared with the other cameras;
+    // the measurement noise's and the extrinsics' are this camera's own.
+    const double own = std::isfinite(e->measurement_share) ? std::clamp(e->measurement_share, 0.0, 1.0) : 1.0;
+    in.shared = (1.0 - own) * in.covariance;
     in.covariance += extrinsic_point_covariance(rig_->cameras[c], in.mean);
     in.K = T.R * e->K * T.R.transpose();  // K_n in the world frame
     in.distance = e->distance;            // Z_n
     measured = measured || e->measured;
   }
   ci_.fuse(inputs_, out_);
-  // Measurement errors are independent between cameras; prediction errors are not (every camera's
-  // track extrapolates the same motion), so a tick without a measurement reports CI's bound.
-  const Eigen::MatrixXd& fused_P =
-      covariance_ == FusedCovariance::kIndependent && measured ? out_.covariance_independent : out_.covariance;
+  // Measured ticks: the covariance asked for (split: each camera's own part independent, the
+  // motion's part shared). A tick of prediction only: CI's bound, since every camera's prediction
+  // error comes from the one motion they all extrapolate.
+  const Eigen::MatrixXd& fused_P = !measured                                      ? out_.covariance
+                                   : covariance_ == FusedCovariance::kSplit       ? out_.covariance_split
+                                   : covariance_ == FusedCovariance::kIndependent ? out_.covariance_independent
+                                                                                  : out_.covariance;
   f->weights.assign(n, 0.0);
   if (out_.has_estimate && !started_) {  // the first estimate starts the coasting clock
     started_ = true;

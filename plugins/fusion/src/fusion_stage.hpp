@@ -6,10 +6,14 @@
 //   block, E_c what the uncertainty of the camera's extrinsics adds: extrinsic_point_covariance),
 //   K_c -> R_c K_c R_c^T, Z_c = estimate.distance, with (R_c, T_c) = rig camera_to_world
 //   (the calibrated extrinsics); cameras without a valid estimate (or unconnected) get weight 0.
-// Output (world frame): the fused position and covariance (param covariance: "independent", the
-// covariance of the fused position with the cameras' errors independent on ticks where a camera
-// measured, and the rule's P on ticks of prediction only, whose errors the cameras share; or
-// "intersection", the rule's P always), FusedEstimate.weights one per rig
+// Output (world frame): the fused position and covariance (param covariance, on ticks where a
+// camera measured: "split", the default, the covariance of the fused position with each camera's
+// error split into its own part, independent of the other cameras' (the extrinsics' E_c and the
+// share TrackEstimate::measurement_share of the track's covariance that comes from the
+// measurement noise), and the rest, which the cameras may share in any correlation (the motion
+// model's part: FusionOutput::covariance_split); "independent", the cameras' errors all taken as
+// independent; "intersection", the rule's P; on ticks of prediction only, whose errors the cameras
+// share, the rule's P whatever the choice), FusedEstimate.weights one per rig
 // camera (CI rules: sum 1 over the cameras used; naive: 1 for each camera used;
 // nearest_camera: 1 for the chosen one), cameras_used, the orientation of the camera with the
 // largest weight (first on ties) moved into the world (R_c * rotation, as a quaternion), the
@@ -35,6 +39,7 @@ namespace rgbdflow::fusion {
 
 // Which covariance a fused estimate reports (the mean is the same).
 enum class FusedCovariance {
+  kSplit,         // of the fused mean, each camera's error split into its own and a shared part
   kIndependent,   // of the fused mean, the cameras' errors taken as independent (FusionOutput)
   kIntersection,  // the rule's own P (CI: an upper bound for any correlation between the cameras)
 };
@@ -42,7 +47,7 @@ enum class FusedCovariance {
 // The fusion stages' parameters.
 struct FusionStageOptions {
   WeightRule rule = WeightRule::kPKZ;  // fusion.ci only; the other stages fix their rule
-  FusedCovariance covariance = FusedCovariance::kIndependent;
+  FusedCovariance covariance = FusedCovariance::kSplit;
   bool hold_last = false;
   // The coasting bounds the tuning procedure chose for the robust filter's tracks, which fusion
   // fuses by default (graphs/tuning.json; plugins/filters/src/tuning.hpp): 60 ticks at 30 Hz with
@@ -72,7 +77,7 @@ class FusionStage : public StageOf<FusionStageOptions> {
   std::vector<std::shared_ptr<const TrackEstimate>> est_;  // this tick's inputs
   FusionOutput out_;
   bool hold_last_ = false;
-  FusedCovariance covariance_ = FusedCovariance::kIndependent;
+  FusedCovariance covariance_ = FusedCovariance::kSplit;
   double max_coast_s_ = 2.017, max_sigma_m_ = 0.02;
   bool lost_ = true;      // declared lost, and no camera has measured since
   bool started_ = false;  // an estimate has been seen

@@ -133,7 +133,7 @@ class DetectStage final : public DetectStageBase {
   std::optional<MarkerDetector> detector_;
   MarkerDetection none_;  // a search without candidates: no markers, pose invalid
   int pad_ = 16;
-  cv::Size grid_;  // the camera's depth grid (empty: not a per-camera node)
+  cv::Size grid_;      // the camera's depth grid (empty: not a per-camera node)
   cv::Mat bgr_, xyz_;  // on-demand colour and xyz, full size, valid inside the window searched
   cv::Mat coarse_, coarse_hsv_, coarse_mask_;
 };

@@ -80,6 +80,7 @@ TEST(DdsConvert, CameraEstimateRoundTrip) {
   e.rotation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   e.distance = 3.7416;
   e.K << 1e-4, 2e-5, 3e-5, 2e-5, 4e-4, 5e-5, 3e-5, 5e-5, 9e-4;
+  e.measurement_share = 0.625;
   auto truth = std::make_shared<GroundTruth>();
   truth->valid = true;
   truth->position = {0.5, 0.6, 0.12};
@@ -101,6 +102,7 @@ TEST(DdsConvert, CameraEstimateRoundTrip) {
   EXPECT_EQ(m.covariance[6], 10.5);               // P(1, 0)
   EXPECT_EQ(m.k[1], 2e-5);
   EXPECT_EQ(m.k[5], 5e-5);  // K(1, 2)
+  EXPECT_EQ(m.measurement_share, 0.625);
   EXPECT_EQ(m.rotation[1], e.rotation(0, 1));
   EXPECT_EQ(m.truth_orientation.w, truth->orientation.w());
   EXPECT_EQ(m.truth_visible_mask, 0b10110u);
@@ -119,6 +121,7 @@ TEST(DdsConvert, CameraEstimateRoundTrip) {
   EXPECT_EQ(r.estimate->rotation, e.rotation);
   EXPECT_EQ(r.estimate->measurement, e.measurement);
   EXPECT_EQ(r.estimate->distance, e.distance);
+  EXPECT_EQ(r.estimate->measurement_share, 0.625);
   ASSERT_TRUE(r.estimate->truth);
   EXPECT_EQ(r.estimate->truth->position, truth->position);
   EXPECT_EQ(r.estimate->truth->velocity, truth->velocity);
@@ -208,6 +211,20 @@ TEST(DdsEstimateProblem, NonFiniteStateOrCovarianceIsRejected) {
   m.has_truth = true;
   m.truth_position.y = std::nan("");
   EXPECT_EQ(estimate_problem(m, 1), "non-finite ground truth");
+}
+
+TEST(DdsEstimateProblem, MeasurementShareMustLieInZeroToOne) {
+  CameraEstimateMsg m = plausible();
+  for (const double ok : {0.0, 0.4, 1.0}) {
+    m.measurement_share = ok;
+    EXPECT_EQ(estimate_problem(m, 1), "") << ok;
+  }
+  m.measurement_share = 1.5;
+  EXPECT_EQ(estimate_problem(m, 1), "measurement_share 1.5 is not in [0, 1]");
+  m.measurement_share = -0.25;
+  EXPECT_EQ(estimate_problem(m, 1), "measurement_share -0.25 is not in [0, 1]");
+  m.measurement_share = std::nan("");
+  EXPECT_EQ(estimate_problem(m, 1), "measurement_share nan is not in [0, 1]");
 }
 
 TEST(DdsEstimateProblem, InvalidEstimatesNumbersAreNotChecked) {

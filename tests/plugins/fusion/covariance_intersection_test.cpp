@@ -126,6 +126,68 @@ TEST(CovarianceIntersection, IndependentCovarianceByHandAndBySampling) {
       EXPECT_NEAR(sample(r, c), expected(r, c), 0.03 * std::sqrt(expected(r, r) * expected(c, c))) << r << "," << c;
 }
 
+TEST(CovarianceIntersection, SplitCovarianceByHandAndItsTwoLimits) {
+  // As above, w = (0.8, 0.2), P = I / 0.85, G = (0.8, 0.05) / 0.85. Shared parts S_1 = 0.5 P_1,
+  // S_2 = 0.25 P_2 = I: cov = sum G_n^2 (S_n / w_n + P_n - S_n)
+  //   = (0.64 (0.625 + 0.5) + 0.0025 (5 + 3)) / 0.7225 = 0.74 / 0.7225 per axis.
+  std::vector<CameraEstimate> in{est({0, 0, 0}, {1, 1, 1}), est({1, 1, 1}, {4, 4, 4})};
+  in[0].shared = 0.5 * Eigen::Matrix3d::Identity();
+  in[1].shared = Eigen::Matrix3d::Identity();
+  const auto split = fuse(WeightRule::kTraceInformation, in);
+  EXPECT_TRUE(split.covariance_split.isApprox(Eigen::Matrix3d::Identity() * (0.74 / 0.7225), 1e-12));
+  // All of each input shared: CI's own P (0.64 / 0.8 + 0.0025 * 20 = 0.85); none: independent.
+  in[0].shared = in[0].covariance;
+  in[1].shared = in[1].covariance;
+  const auto all = fuse(WeightRule::kTraceInformation, in);
+  EXPECT_TRUE(all.covariance_split.isApprox(all.covariance, 1e-12));
+  in[0].shared.resize(0, 0);
+  in[1].shared = Eigen::Matrix3d::Zero();
+  const auto none = fuse(WeightRule::kTraceInformation, in);
+  EXPECT_TRUE(none.covariance_split.isApprox(none.covariance_independent, 1e-12));
+  // Naive weights (1 each, not a convex combination): with omega = w / sum w, equal inputs 2 I
+  // all shared give 2 I, the covariance of either (the two errors may be the same).
+  std::vector<CameraEstimate> eq{est({0, 0, 0}, {2, 2, 2}), est({2, 2, 2}, {2, 2, 2})};
+  for (auto& e : eq) e.shared = e.covariance;
+  EXPECT_TRUE(fuse(WeightRule::kNaive, eq).covariance_split.isApprox(2 * Eigen::Matrix3d::Identity(), 1e-12));
+  EXPECT_TRUE(fuse(WeightRule::kNearestCamera, in).covariance_split.isApprox(in[0].covariance, 1e-15));
+  // A shared part of the wrong size is refused, naming the input.
+  in[1].shared = Eigen::Matrix2d::Identity();
+  EXPECT_THROW(fuse(WeightRule::kTraceInformation, in), std::invalid_argument);
+}
+
+TEST(CovarianceIntersection, SplitCovarianceBoundsSampledErrorsWithFullyCorrelatedSharedParts) {
+  // Three inputs whose shared parts are one draw scaled per input (fully correlated, the case
+  // an independent covariance misses most) and whose own parts are independent: the sample
+  // covariance of the fused mean stays within covariance_split, and exceeds the independent one.
+  std::vector<CameraEstimate> in;
+  std::vector<Eigen::Matrix3d> Ls, Lo;
+  for (int i = 0; i < 3; ++i) {
+    CameraEstimate e = est(Eigen::Vector3d::Zero(), {1.0 + i, 1.5, 2.0 - 0.5 * i}, 1.0 + i, 0.1 * i);
+    const Eigen::Matrix3d P = e.covariance;
+    e.shared = (0.3 + 0.2 * i) * P;
+    Ls.push_back(Eigen::LLT<Eigen::Matrix3d>(Eigen::Matrix3d(e.shared)).matrixL());
+    Lo.push_back(Eigen::LLT<Eigen::Matrix3d>(Eigen::Matrix3d(P - e.shared)).matrixL());
+    in.push_back(e);
+  }
+  CovarianceIntersection ci(WeightRule::kPKZ);
+  FusionOutput out;
+  ci.fuse(in, out);
+  const Eigen::Matrix3d bound = out.covariance_split, independent = out.covariance_independent;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  Eigen::Matrix3d sample = Eigen::Matrix3d::Zero();
+  const int n = 40000;
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d common(g(rng), g(rng), g(rng));
+    for (int i = 0; i < 3; ++i) in[i].mean = Ls[i] * common + Lo[i] * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    ci.fuse(in, out);
+    sample += out.mean * out.mean.transpose() / n;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> margin(bound - sample);
+  EXPECT_GT(margin.eigenvalues().minCoeff(), -0.02 * bound.trace() / 3);
+  EXPECT_GT((sample - independent).trace(), 0.1 * independent.trace());
+}
+
 TEST(CovarianceIntersection, NaiveOnDiagonalCases) {
   // Equal 2 I, means 0 and 2: P = I, x = 1.
   auto out = fuse(WeightRule::kNaive, {est({0, 0, 0}, {2, 2, 2}), est({2, 2, 2}, {2, 2, 2})});

@@ -87,10 +87,34 @@ TEST(FusionCiStage, PkzWeightsByHand) {
     EXPECT_NEAR(f->position(i), p * (w1 * x1[i] / a[i] + w2 * x2[i] / b[i]), 1e-12) << i;
     EXPECT_NEAR(fi->position(i), f->position(i), 1e-12) << i;
     EXPECT_NEAR(fi->P(i, i), p, 1e-12) << i;  // CI's own
-    // The default, independent errors: x = g1 x1 + g2 x2 with g_n = p w_n / P_n, so
-    // var = g1^2 a + g2^2 b.
+    // The default (split) with every estimate's measurement_share 1, all its own: independent
+    // errors, x = g1 x1 + g2 x2 with g_n = p w_n / P_n, so var = g1^2 a + g2^2 b.
     const double g1 = p * w1 / a[i], g2 = p * w2 / b[i];
     EXPECT_NEAR(f->P(i, i), g1 * g1 * a[i] + g2 * g2 * b[i], 1e-12) << i;
+  }
+}
+
+TEST(FusionCiStage, TheMotionsShareOfEachTrackIsFusedAsShared) {
+  // measurement_share 0.5 (k0) and 0.25 (k1): shared parts S1 = 0.5 a, S2 = 0.75 b per world axis
+  // (k1's diag(8, 7, 9) is diag(7, 8, 9) in the world), the rest the camera's own, so per axis
+  // var = g1^2 (S1 / w1 + a - S1) + g2^2 (S2 / w2 + b - S2); "independent" ignores the shares.
+  StageRunner r(plugin_registry(kLib), "fusion.ci", nlohmann::json::object(), rig3());
+  StageRunner rind(plugin_registry(kLib), "fusion.ci", {{"covariance", "independent"}}, rig3());
+  auto in = two_estimates(1, 2, nullptr);
+  std::const_pointer_cast<TrackEstimate>(std::static_pointer_cast<const TrackEstimate>(in[0][0]))->measurement_share =
+      0.5;
+  std::const_pointer_cast<TrackEstimate>(std::static_pointer_cast<const TrackEstimate>(in[0][1]))->measurement_share =
+      0.25;
+  const auto f = fused(r.tick(0, in)), find = fused(rind.tick(0, in));
+  const double w1 = 26.0 / 42, w2 = 16.0 / 42;
+  const double a[] = {4, 5, 6}, b[] = {7, 8, 9};
+  for (int i = 0; i < 3; ++i) {
+    const double p = 1.0 / (w1 / a[i] + w2 / b[i]);
+    const double g1 = p * w1 / a[i], g2 = p * w2 / b[i];
+    const double s1 = 0.5 * a[i], s2 = 0.75 * b[i];
+    EXPECT_NEAR(f->P(i, i), g1 * g1 * (s1 / w1 + a[i] - s1) + g2 * g2 * (s2 / w2 + b[i] - s2), 1e-12) << i;
+    EXPECT_NEAR(find->P(i, i), g1 * g1 * a[i] + g2 * g2 * b[i], 1e-12) << i;
+    EXPECT_NEAR(f->position(i), find->position(i), 1e-15) << i;  // the mean does not change
   }
 }
 

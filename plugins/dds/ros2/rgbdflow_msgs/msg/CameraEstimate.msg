@@ -25,6 +25,9 @@ float64[9] rotation
 float64 distance
 # K_n: the camera's residual covariance, row-major 3x3, m^2.
 float64[9] k
+# The share of the position covariance that comes from the measurement noise, 0..1 (the
+# camera's own error; the rest comes from the motion model, which every camera shares).
+float64 measurement_share
 # The truth_* fields hold the capture's ground truth (world frame).
 bool has_truth
 # Marker triangle centre (m), velocity (m/s), orientation robot body -> world, yaw (rad).

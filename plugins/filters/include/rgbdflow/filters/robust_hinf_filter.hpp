@@ -133,7 +133,10 @@ class RobustHinfFilter {
   void reset();
 
   const Eigen::VectorXd& state() const { return x_; }
-  const Eigen::MatrixXd& gain() const { return G_; }        // G of the last step (n x m)
+  const Eigen::MatrixXd& gain() const { return G_; }  // G of the last step (n x m)
+  // The last step's transition A: xhat+ = A xhat + G y (Fh; F1 without a measurement; the
+  // fallback's F (I - K H), or F) (n x n).
+  const Eigen::MatrixXd& transition() const { return transition_; }
   const Eigen::MatrixXd& covariance() const { return P_; }  // P for the next step
   const Eigen::MatrixXd& pt() const { return Pt_; }         // Pt for the next step
   const RobustHinfStatus& status() const { return status_; }
@@ -166,7 +169,7 @@ class RobustHinfFilter {
   bool pt_clamped_ = false;
 
   // Workspace.
-  Eigen::MatrixXd Ptinv_, Rainv_, Ra_, R1inv_, R2_, F1_, H1_, Pinv_, T_, Rt_, A_, Gt_, Fh_;
+  Eigen::MatrixXd Ptinv_, Rainv_, Ra_, R1inv_, R2_, F1_, H1_, Pinv_, T_, Rt_, A_, Gt_, Fh_, transition_;
   Eigen::MatrixXd V_, P_next_, Pt_next_, nn1_, nn2_, qn1_, qn2_, qn3_, qq_, ln_, ll_, mn_, mm_, nm_;
   Eigen::VectorXd x_next_, innov_, lambda_;
   Eigen::LLT<Eigen::MatrixXd> llt_pt_, llt_q_, llt_ra_, llt_p_, llt_l_, llt_t_, llt_rt_, llt_b_;

@@ -70,6 +70,10 @@ struct CameraEstimate {
   Eigen::Matrix3d K = Eigen::Matrix3d::Zero();  // residual covariance of the depth
                                                 // correction of this camera, m^2
   double distance = 0;                          // Z_n: target to camera distance, m
+  // The part of `covariance` whose error other inputs may share, correlated in any way (d x d,
+  // positive semi-definite, at most `covariance`); the rest is this input's own, independent of
+  // the others'. Empty: all of it is its own.
+  Eigen::MatrixXd shared;
 };
 
 struct FusionOutput {
@@ -80,6 +84,13 @@ struct FusionOutput {
   // gains G_n = P w_n I_n, so cov = sum G_n P_n G_n^T = P (sum w_n^2 I_n) P (naive and
   // nearest_camera: their P).
   Eigen::MatrixXd covariance_independent;
+  // The covariance of `mean` when each input's error is its own part (covariance - shared,
+  // independent between inputs) plus its shared part S_n, correlated in any way: with
+  // omega_n = w_n / sum w, cov <= sum G_n (S_n / omega_n + P_n - S_n) G_n^T
+  //   = covariance_independent + sum w_n (sum w - w_n) P I_n S_n I_n P.
+  // No shared parts: covariance_independent; every input all shared under CI (sum w = 1): the
+  // rule's P. nearest_camera: its P.
+  Eigen::MatrixXd covariance_split;
   std::vector<double> weights;  // one per input, 0 for the excluded ones
   int used = 0;                 // number of valid inputs used
 };
