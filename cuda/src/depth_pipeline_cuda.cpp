@@ -25,8 +25,6 @@ void* host_alloc(std::size_t bytes, const char* what) {
   return p;
 }
 
-const Intrinsics& grid_of(const CameraSpec& c) { return c.depth_registered ? c.rgb : c.ir; }
-
 // True when `m`'s pixels are page-locked (cudaHostRegister / cudaHostAlloc), so copies into it
 // are asynchronous.
 bool pinned(const cv::Mat& m) {
@@ -42,7 +40,7 @@ bool pinned(const cv::Mat& m) {
 
 DepthPipelineCuda::DepthPipelineCuda(const CameraSpec& camera, const depth::DepthPipelineOptions& options)
     : options_(options),
-      grid_(grid_of(camera)),
+      grid_(camera.depth_grid()),
       rgb_w_(camera.rgb.width),
       rgb_h_(camera.rgb.height),
       want_depth_(options.outputs & depth::kOutputDepth),

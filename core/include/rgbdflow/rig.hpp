@@ -81,6 +81,9 @@ struct CameraSpec {
   bool depth_registered = false;  // depth already given on the RGB grid (TUM data)
   double depth_scale = 0.0;       // >0: depth PNG units per metre (TUM: 5000) instead of raw
   SensorSimulation sim;
+
+  // The grid of the depth image: the RGB camera's when depth is registered to it, else the IR's.
+  const Intrinsics& depth_grid() const { return depth_registered ? rgb : ir; }
 };
 
 // The covariance that the uncertainty of a camera's extrinsics adds to a world point p_w it sees

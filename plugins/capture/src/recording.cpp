@@ -263,7 +263,7 @@ void RecordingReader::load(std::size_t i, int camera, RgbdFrame& out) const {
   out.registered = cam.depth_registered;
   if (!e || !e->delivered) return;
   const std::string what = fmt::format("frame {} of camera {}", ticks_[i], cam.id);
-  const Intrinsics& dk = cam.depth_registered ? cam.rgb : cam.ir;
+  const Intrinsics& dk = cam.depth_grid();
   out.depth = read_image_checked(e->depth_file, CV_16UC1, dk.width, dk.height, what);
   if (!e->rgb_file.empty()) out.bgr = read_image_checked(e->rgb_file, CV_8UC3, cam.rgb.width, cam.rgb.height, what);
   out.delivered = true;

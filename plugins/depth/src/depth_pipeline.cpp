@@ -6,15 +6,10 @@
 #include <string>
 
 namespace rgbdflow::depth {
-namespace {
-
-const Intrinsics& grid_of(const CameraSpec& c) { return c.depth_registered ? c.rgb : c.ir; }
-
-}  // namespace
 
 DepthPipeline::DepthPipeline(const CameraSpec& camera, const DepthPipelineOptions& options)
     : options_(options),
-      grid_(grid_of(camera)),
+      grid_(camera.depth_grid()),
       lut_(DepthLut::for_camera(camera, options.lut)),
       registration_(std::make_shared<const ColourRegistration>(grid_, camera.rgb, camera.ir_to_rgb,
                                                                camera.depth_registered, options.colour_hole_fill)),

@@ -78,7 +78,7 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   // the filter forgets it: the first tick finds its buffers made and touched, and the chain's
   // code and tables used once.
   void warm_up() override {
-    const Intrinsics& grid = built_for_.depth_registered ? built_for_.rgb : built_for_.ir;
+    const Intrinsics& grid = built_for_.depth_grid();
     if (grid.width <= 0 || grid.height <= 0) return;
     const cv::Size size(grid.width, grid.height);
     const bool scaled = built_for_.depth_scale > 0.0;
@@ -145,7 +145,7 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
   // The pipeline in use was built for this frame's kind, size and colour switch.
   bool matches(const RgbdFrame& f, bool colour) const {
     const bool scaled = f.depth_kind == RgbdFrame::DepthKind::kMillimetreLike;
-    const Intrinsics& grid = built_for_.depth_registered ? built_for_.rgb : built_for_.ir;
+    const Intrinsics& grid = built_for_.depth_grid();
     return built_ && colour == built_colour_ && scaled == (built_for_.depth_scale > 0.0) &&
            f.registered == built_for_.depth_registered &&
            (!scaled || f.depth_scale <= 0.0 || f.depth_scale == built_for_.depth_scale) && grid.width == f.depth.cols &&

@@ -33,7 +33,7 @@ void RecorderStage::configure(const RecorderOptions& options, const StageContext
     writer_ = std::make_unique<capture::RecordingWriter>(folder, *rig_, options.png_compression);
   } else {
     for (const auto& c : rig_->cameras) {
-      const Intrinsics& k = c.depth_registered ? c.rgb : c.ir;
+      const Intrinsics& k = c.depth_grid();
       if (k.width != 640 || k.height != 480)
         throw std::invalid_argument(
             fmt::format("fakenect recordings are 640 x 480; camera {} is {} x {}", c.id, k.width, k.height));

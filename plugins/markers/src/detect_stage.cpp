@@ -52,8 +52,7 @@ class DetectStage final : public DetectStageBase {
   void configure_detector(const MarkerDetectorOptions& options, const StageContext& ctx) override {
     detector_.emplace(options);  // checks the ranges and limits
     if (ctx.camera >= 0) {
-      const CameraSpec camera = ctx.camera_spec();
-      const Intrinsics& grid = camera.depth_registered ? camera.rgb : camera.ir;
+      const Intrinsics& grid = ctx.camera_spec().depth_grid();
       grid_ = cv::Size(grid.width, grid.height);
     }
     const BlobFilter& f = options.filter;
