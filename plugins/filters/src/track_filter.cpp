@@ -108,11 +108,14 @@ void TrackFilter::start(const Eigen::Vector3d& p) {
   out_.measurement_share = 1.0;
 }
 
+void TrackFilter::conjugate(const Eigen::MatrixXd& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& out) {
+  W_.noalias() = M * X;
+  out.noalias() = W_ * M.transpose();
+}
+
 void TrackFilter::propagate_error_parts(const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q) {
-  W_.noalias() = A * Pm_;
-  Pm_.noalias() = W_ * A.transpose();
-  W_.noalias() = A * Pe_;
-  Pe_.noalias() = W_ * A.transpose();
+  conjugate(A, Pm_, Pm_);
+  conjugate(A, Pe_, Pe_);
   if (B != nullptr) {
     BR_.noalias() = *B * R_;
     W_.noalias() = BR_ * B->transpose();
@@ -152,41 +155,33 @@ void TrackFilter::note_rf_status() {
 void TrackFilter::emit_current() {
   out_.valid = true;
   prior();  // KF: x_{k|k}, P_{k|k}; RF: x_{k+1|k}, P
-  if (kf_) {
-    if (c_.output_predicted) {
-      xt_.noalias() = F_ * xs_;  // x_{k+1|k} = F x_{k|k}
-      xs_ = xt_;
-      Pt_.noalias() = F_ * Ps_;  // P_{k+1|k} = F P F^T + Q
-      Ps_.noalias() = Pt_ * F_.transpose();
-      Ps_ += Q_;
-    }
-  } else if (!c_.output_predicted) {
+  // x, P and the error parts (Pm_ into A_, Pe_ into Pt_) at the output's time.
+  const Eigen::MatrixXd* pm = &Pm_;
+  const Eigen::MatrixXd* pe = &Pe_;
+  if (kf_ && c_.output_predicted) {
+    xt_.noalias() = F_ * xs_;  // x_{k+1|k} = F x_{k|k}
+    xs_ = xt_;
+    conjugate(F_, Ps_, Ps_);  // P_{k+1|k} = F P F^T + Q
+    Ps_ += Q_;
+    conjugate(F_, Pm_, A_);
+    conjugate(F_, Pe_, Pt_);
+    Pt_ += Q_;
+    pm = &A_;
+    pe = &Pt_;
+  } else if (rf_ && !c_.output_predicted) {
     xt_.noalias() = Finv_ * xs_;  // x_{k|k} = F^-1 x_{k+1|k}
     xs_ = xt_;
-    Pt_.noalias() = Finv_ * Ps_;  // F^-1 P F^-T
-    Ps_.noalias() = Pt_ * Finv_.transpose();
+    conjugate(Finv_, Ps_, Ps_);  // F^-1 P F^-T
+    // e_k = F^-1 (e_{k+1|k} - w_k): Pm conjugated, Pe less Q first.
+    conjugate(Finv_, Pm_, A_);
+    Pt_ = Pe_ - Q_;
+    conjugate(Finv_, Pt_, Pt_);
+    pm = &A_;
+    pe = &Pt_;
   }
   out_.x = xs_.head<6>();
   out_.P = Ps_.topLeftCorner<6, 6>();
-  // The error parts at the output's time, stepped as x and P were (W_ and A_ as workspace).
-  if (kf_ && c_.output_predicted) {
-    W_.noalias() = F_ * Pm_;
-    A_.noalias() = W_ * F_.transpose();  // F Pm F^T
-    W_.noalias() = F_ * Pe_;
-    Pt_.noalias() = W_ * F_.transpose();
-    Pt_ += Q_;  // F Pe F^T + Q
-    out_.measurement_share = position_share(A_, Pt_);
-  } else if (rf_ && !c_.output_predicted) {
-    // e_k = F^-1 (e_{k+1|k} - w_k): Pm F^-1-conjugated, Pe less Q first.
-    W_.noalias() = Finv_ * Pm_;
-    A_.noalias() = W_ * Finv_.transpose();
-    Pt_ = Pe_ - Q_;
-    W_.noalias() = Finv_ * Pt_;
-    Pt_.noalias() = W_ * Finv_.transpose();
-    out_.measurement_share = position_share(A_, Pt_);
-  } else {
-    out_.measurement_share = position_share(Pm_, Pe_);
-  }
+  out_.measurement_share = position_share(*pm, *pe);
 }
 
 const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {

@@ -146,6 +146,8 @@ class TrackFilter {
   void prior();  // xs_, Ps_ = the filter's state and covariance
   void note_rf_status();
   void emit_current();
+  // out = M X M^T (W_ as workspace; out may be X).
+  void conjugate(const Eigen::MatrixXd& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& out);
   // Pm_, Pe_ through one step x+ = A x + B y (B null: no measurement); Q added to Pe_ when asked.
   void propagate_error_parts(const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q);
   // tr(Pm) / tr(Pe) over the position block, in [0, 1].
