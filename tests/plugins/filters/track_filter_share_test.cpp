@@ -100,27 +100,26 @@ void monte_carlo_share(FilterKind kind, double accel_psd, double sigma, double* 
   *reported = share_sum / static_cast<double>(n);
 }
 
+// The filter's share lies strictly inside (0, 1) and within 3% of the Monte Carlo split.
+void expect_share_matches_monte_carlo(FilterKind kind, double q, double sigma) {
+  double mc = 0, reported = 0;
+  monte_carlo_share(kind, q, sigma, &mc, &reported);
+  EXPECT_GT(reported, 0.05);
+  EXPECT_LT(reported, 0.98);
+  EXPECT_NEAR(reported, mc, 0.03 * mc + 0.01) << "q " << q << " sigma " << sigma;
+}
+
 TEST(TrackFilterShare, KalmanShareEqualsTheMonteCarloSplitOfItsError) {
-  // Two balances of process and measurement noise: mostly noise-driven, and half and half.
-  for (const auto& [q, sigma] : {std::pair{0.05, 0.01}, std::pair{5.0, 0.002}}) {
-    double mc = 0, reported = 0;
-    monte_carlo_share(FilterKind::kKalman, q, sigma, &mc, &reported);
-    EXPECT_GT(reported, 0.05);
-    EXPECT_LT(reported, 0.98);
-    EXPECT_NEAR(reported, mc, 0.03 * mc + 0.01) << "q " << q << " sigma " << sigma;
-  }
+  // Two balances of process and measurement noise.
+  expect_share_matches_monte_carlo(FilterKind::kKalman, 0.05, 0.01);
+  expect_share_matches_monte_carlo(FilterKind::kKalman, 5.0, 0.002);
 }
 
 TEST(TrackFilterShare, RobustFilterShareEqualsTheMonteCarloSplitOfItsError) {
   // The robust filter's gain is not the Kalman gain; its share is taken with its own transition
   // (RobustHinfFilter::transition), which the noise-driven error follows exactly.
-  for (const auto& [q, sigma] : {std::pair{0.05, 0.01}, std::pair{0.01, 0.05}}) {
-    double mc = 0, reported = 0;
-    monte_carlo_share(FilterKind::kRobustHinf, q, sigma, &mc, &reported);
-    EXPECT_GT(reported, 0.05);
-    EXPECT_LT(reported, 0.98);
-    EXPECT_NEAR(reported, mc, 0.03 * mc + 0.01) << "q " << q << " sigma " << sigma;
-  }
+  expect_share_matches_monte_carlo(FilterKind::kRobustHinf, 0.05, 0.01);
+  expect_share_matches_monte_carlo(FilterKind::kRobustHinf, 0.01, 0.05);
 }
 
 TEST(TrackFilterShare, TheRawMeasurementIsAllMeasurement) {
