@@ -8,7 +8,7 @@
 //                                   host bgr is uploaded again (the message carries no device buffer)
 // Outputs: pose   PoseMeasurement   camera frame; valid = false: no measurement this tick
 // Params:  as markers.detect: h_min, h_max, s_min, s_max, v_min, v_max, kernel, close_kernel,
-//          hull_centroid, min_area, max_area, min_fill, max_aspect, triangle, tolerance,
+//          hull_centroid, border_margin, min_area, max_area, min_fill, max_aspect, triangle, tolerance,
 //          max_candidates, single_blob, search_window, window_margin_px, lost_after_ticks
 // Example: {"id": "markers_${camera}", "stage": "markers.detect_cuda"}
 // Throws at configure when there is no CUDA device ("...; use markers.detect").

@@ -126,7 +126,7 @@ TEST_F(E2E, FusedTrackGoesOnWhileOneCameraStopsFor100Ticks) {
   const double with_drop = a["results"]["k1"]["ticks_estimated"].get<double>();
   const double without = accuracy(full, "rf")["results"]["k1"]["ticks_estimated"].get<double>();
   EXPECT_LT(with_drop, without);
-  // During (400-499) and after (500-699) the dropout every tick has a fused estimate, and the
+  // During (300-399) and after (400-699) the dropout every tick has a fused estimate, and the
   // error after it is as small as the whole run's target.
   std::ifstream csv(out_ / "trajectory.csv");
   std::string line;
@@ -142,8 +142,8 @@ TEST_F(E2E, FusedTrackGoesOnWhileOneCameraStopsFor100Ticks) {
     std::stringstream ls(line);
     for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
     const int tick = std::stoi(f[0]);
-    if (tick >= 400 && tick < 500 && f[5] == "1") ++valid_during;
-    if (tick >= 500) {
+    if (tick >= 300 && tick < 400 && f[5] == "1") ++valid_during;
+    if (tick >= 400) {
       ASSERT_EQ(f[5], "1") << "tick " << tick;
       for (int i = 9; i < 12; ++i)
         sum_sq += std::stod(f[static_cast<std::size_t>(i)]) * std::stod(f[static_cast<std::size_t>(i)]);
@@ -151,7 +151,7 @@ TEST_F(E2E, FusedTrackGoesOnWhileOneCameraStopsFor100Ticks) {
     }
   }
   EXPECT_EQ(valid_during, 100);
-  ASSERT_EQ(after, 200);
+  ASSERT_EQ(after, 300);
   EXPECT_LE(std::sqrt(sum_sq / after), 0.03);
 }
 
@@ -405,8 +405,9 @@ TEST_F(E2E, PerceptionAblationRunsEveryVariant) {
   ASSERT_EQ(r.code, 0) << r.output;
   const json j = json::parse(read_file(out_ / "tables.json"));
   ASSERT_EQ(j["tables"].size(), 2u);
-  ASSERT_EQ(j["tables"][0]["rows"].size(), 6u);
-  ASSERT_EQ(j["tables"][1]["rows"].size(), 6u);
+  ASSERT_EQ(j["tables"][0]["rows"].size(), 7u);
+  ASSERT_EQ(j["tables"][1]["rows"].size(), 7u);
+  EXPECT_EQ(j["tables"][1]["rows"][6]["name"], "blobs cut by the image edge kept");
   for (const auto& row : j["tables"][0]["rows"]) EXPECT_EQ(row["values"].size(), 5u) << row["name"];
   const auto& full = j["tables"][0]["rows"][0];
   const auto& uncorrected = j["tables"][0]["rows"][5];

@@ -48,7 +48,7 @@ int BaselineMarkers::components() {
 
 void BaselineMarkers::blobs(int n) {
   detection_.blobs.clear();
-  markers::accepted_blobs(options_.filter, n, labels_, stats_, centroids_, {0, 0}, points_, hullpts_,
+  markers::accepted_blobs(options_.filter, n, labels_, stats_, centroids_, {0, 0}, labels_.size(), points_, hullpts_,
                           detection_.blobs);
 }
 

@@ -9,7 +9,7 @@
 // Inputs:  depth  DepthFrame        xyz and bgr on the depth grid
 // Outputs: pose   PoseMeasurement   camera frame; valid = false: no measurement this tick
 // Params:  h_min 20, h_max 40, s_min 100, s_max 255, v_min 40, v_max 255; kernel 3;
-//          close_kernel 3; hull_centroid true; min_area 12; max_area 40000; min_fill 0.35;
+//          close_kernel 3; hull_centroid true; border_margin 2; min_area 12; max_area 40000; min_fill 0.35;
 //          max_aspect 3; tolerance 0.05; max_candidates 10 (as markers.detect)
 // Example: {"id": "markers_${camera}", "stage": "baseline.markers"}
 #include <rgbdflow/baseline/baseline_markers.hpp>

@@ -75,6 +75,15 @@ void KalmanFilter::reset() {
   P_ = p_.P0;
 }
 
+void KalmanFilter::set_state(const Eigen::VectorXd& x, const Eigen::MatrixXd& P) {
+  if (x.size() != n_ || P.rows() != n_ || P.cols() != n_) {
+    throw std::invalid_argument("KalmanFilter: set_state needs a state of " + std::to_string(n_) + " and P " +
+                                std::to_string(n_) + " x " + std::to_string(n_));
+  }
+  x_ = x;
+  P_ = P;
+}
+
 void KalmanFilter::predict() {
   nn_.noalias() = p_.F * P_;
   P_.noalias() = nn_ * p_.F.transpose();  // F P F^T

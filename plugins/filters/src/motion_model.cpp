@@ -67,6 +67,9 @@ MotionModel make_constant_acceleration_model(double dt, double jerk_psd, double 
 }
 
 MotionModel make_motion_model(MotionModelKind kind, double dt, double psd, double measurement_sigma) {
+  if (kind == MotionModelKind::kImm) {
+    throw std::invalid_argument("motion model: the IMM is two constant-velocity modes, not one model");
+  }
   return kind == MotionModelKind::kConstantAcceleration ? make_constant_acceleration_model(dt, psd, measurement_sigma)
                                                         : make_constant_velocity_model(dt, psd, measurement_sigma);
 }

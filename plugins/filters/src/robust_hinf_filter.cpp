@@ -160,6 +160,15 @@ void RobustHinfFilter::reset() {
   report_ = RobustHinfReport{};
 }
 
+void RobustHinfFilter::set_state(const Eigen::VectorXd& x, const Eigen::MatrixXd& P) {
+  if (x.size() != n_ || P.rows() != n_ || P.cols() != n_) {
+    bad("set_state needs a state of " + std::to_string(n_) + " and P " + std::to_string(n_) + " x " +
+        std::to_string(n_));
+  }
+  x_ = x;
+  P_ = P;
+}
+
 const RobustHinfStatus& RobustHinfFilter::step(const Eigen::VectorXd& y) {
   if (y.size() != m_) {
     bad("measurement must have " + std::to_string(m_) + " entries, got " + std::to_string(y.size()));

@@ -3,11 +3,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
 namespace rgbdflow::filters {
 namespace {
+
+constexpr double kPi = std::numbers::pi;
 
 [[noreturn]] void bad(const std::string& what) { throw std::invalid_argument("track filter: " + what); }
 
@@ -27,28 +31,47 @@ TrackFilter::TrackFilter(const TrackFilterConfig& config) : c_(config), y_(3) {
   if (!(c_.gate >= 0)) bad("gate must be >= 0");
   if (!(c_.noise_update_ratio == 0 || c_.noise_update_ratio > 1)) bad("noise_update_ratio must be 0 or > 1");
   if (!(c_.init_acceleration_sigma > 0)) bad("init_acceleration_sigma must be > 0");
-  const double psd = c_.motion_model == MotionModelKind::kConstantAcceleration ? c_.jerk_psd : c_.accel_psd;
-  model_ = make_motion_model(c_.motion_model, c_.dt, psd, 1.0);  // R is set per build()
-  n_ = model_.state_size();
-  F_ = model_.F;
-  Q_ = model_.Q;
-  Finv_ = model_.Finv;
+  imm_ = c_.motion_model == MotionModelKind::kImm && c_.kind != FilterKind::kNone;
+  if (imm_) {
+    if (!(c_.manoeuvre_psd >= 0)) bad("manoeuvre_psd must be >= 0");
+    if (!(c_.switch_probability > 0 && c_.switch_probability < 1)) bad("switch_probability must be in (0, 1)");
+    const double s = c_.switch_probability;
+    Pi_ << 1 - s, s, s, 1 - s;
+    modes_.resize(2);
+    modes_[0].model = make_constant_velocity_model(c_.dt, c_.accel_psd, 1.0);  // R is set per build()
+    modes_[1].model = make_constant_velocity_model(c_.dt, c_.manoeuvre_psd, 1.0);
+  } else {
+    const MotionModelKind kind =
+        c_.motion_model == MotionModelKind::kImm ? MotionModelKind::kConstantVelocity : c_.motion_model;
+    const double psd = kind == MotionModelKind::kConstantAcceleration ? c_.jerk_psd : c_.accel_psd;
+    modes_.resize(1);
+    modes_[0].model = make_motion_model(kind, c_.dt, psd, 1.0);  // R is set per build()
+  }
+  n_ = modes_[0].model.state_size();
+  for (Mode& m : modes_) {
+    m.Pm = Eigen::MatrixXd::Zero(n_, n_);
+    m.Pe = Eigen::MatrixXd::Identity(n_, n_);
+    m.x = Eigen::VectorXd::Zero(n_);
+    m.P = m.Pmo = m.Peo = Eigen::MatrixXd::Zero(n_, n_);
+  }
   xs_ = Eigen::VectorXd::Zero(n_);
   xt_ = Eigen::VectorXd::Zero(n_);
+  d_ = Eigen::VectorXd::Zero(n_);
   Ps_ = Eigen::MatrixXd::Identity(n_, n_);
   Pt_ = Eigen::MatrixXd::Identity(n_, n_);
-  Pm_ = Eigen::MatrixXd::Zero(n_, n_);
-  Pe_ = Eigen::MatrixXd::Identity(n_, n_);
   A_ = Eigen::MatrixXd::Zero(n_, n_);
   W_ = Eigen::MatrixXd::Zero(n_, n_);
+  D_ = Pm_sum_ = Pe_sum_ = Eigen::MatrixXd::Zero(n_, n_);
   BR_ = Eigen::MatrixXd::Zero(n_, 3);
   H_ = Eigen::MatrixXd::Identity(3, n_);
   // Build once so that a configuration the filters reject fails here, not at the first tick.
   if (c_.kind != FilterKind::kNone) {
     xs_(2) = 2.0;
-    build(xs_, Ps_, nullptr, xs_.head<3>());
-    kf_.reset();
-    rf_.reset();
+    for (Mode& m : modes_) {
+      build(m, xs_, Ps_, nullptr, xs_.head<3>());
+      m.kf.reset();
+      m.rf.reset();
+    }
   }
 }
 
@@ -68,22 +91,35 @@ Eigen::Matrix3d TrackFilter::measurement_noise(const Eigen::Vector3d& p) const {
   return sl * sl * I + (sa * sa - sl * sl) * u * u.transpose();
 }
 
-void TrackFilter::build(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd* pt,
+void TrackFilter::build(Mode& m, const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd* pt,
                         const Eigen::Vector3d& p) {
   R_ = measurement_noise(p);
   // The axial sigma in use decides when the depth model asks for a rebuild.
   const double z = std::abs(p.z());
   sigma_in_use_ = c_.measurement_scale * c_.axial_coefficient * z * z;
-  model_.R = R_;
+  m.model.R = R_;
   if (c_.kind == FilterKind::kKalman) {
-    KalmanParams kp = make_kalman_params(model_, 1.0, x);
+    KalmanParams kp = make_kalman_params(m.model, 1.0, x);
     kp.P0 = P;
-    kf_ = std::make_unique<KalmanFilter>(std::move(kp));
+    m.kf = std::make_unique<KalmanFilter>(std::move(kp));
   } else if (c_.kind == FilterKind::kRobustHinf) {
-    RobustHinfParams rp = make_robust_hinf_params(model_, c_.rf, x);
+    RobustHinfParams rp = make_robust_hinf_params(m.model, c_.rf, x);
     rp.S1 = P;
     if (pt != nullptr) rp.S2 = *pt;
-    rf_ = std::make_unique<RobustHinfFilter>(std::move(rp));
+    m.rf = std::make_unique<RobustHinfFilter>(std::move(rp));
+  }
+}
+
+void TrackFilter::build_all(const Eigen::Vector3d& p, bool keep_pt) {
+  for (Mode& m : modes_) {
+    xt_ = state(m);
+    Pt_ = covariance(m);
+    if (keep_pt && m.rf) {
+      const Eigen::MatrixXd pt = m.rf->pt();
+      build(m, xt_, Pt_, &pt, p);
+    } else {
+      build(m, xt_, Pt_, nullptr, p);
+    }
   }
 }
 
@@ -94,18 +130,23 @@ void TrackFilter::start(const Eigen::Vector3d& p) {
   Ps_.topLeftCorner<3, 3>().diagonal().setConstant(c_.init_position_sigma * c_.init_position_sigma);
   Ps_.block<3, 3>(3, 3).diagonal().setConstant(c_.init_velocity_sigma * c_.init_velocity_sigma);
   if (n_ == 9) Ps_.block<3, 3>(6, 6).diagonal().setConstant(c_.init_acceleration_sigma * c_.init_acceleration_sigma);
-  build(xs_, Ps_, nullptr, p);
-  Pe_ = Ps_;
-  Pm_.setZero();
-  Pm_.topLeftCorner<3, 3>() = Ps_.topLeftCorner<3, 3>();  // the position is the measurement's
+  for (Mode& m : modes_) {
+    build(m, xs_, Ps_, nullptr, p);
+    m.Pe = Ps_;
+    m.Pm.setZero();
+    m.Pm.topLeftCorner<3, 3>() = Ps_.topLeftCorner<3, 3>();  // the position is the measurement's
+  }
+  mu_ = imm_ ? Eigen::Vector2d(0.5, 0.5) : Eigen::Vector2d(1.0, 0.0);
   tracking_ = true;
   coast_ = 0;
   out_.valid = true;
   out_.measured = true;
   out_.initialised = true;
   out_.x = xs_.head<6>();
-  out_.P = Ps_.topLeftCorner<6, 6>();
+  out_.P = c_.covariance_scale * Ps_.topLeftCorner<6, 6>();
   out_.measurement_share = 1.0;
+  out_.P_spread.setZero();  // both modes start alike
+  out_.manoeuvre_probability = imm_ ? mu_(1) : 0.0;
 }
 
 void TrackFilter::conjugate(const Eigen::MatrixXd& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& out) {
@@ -113,16 +154,16 @@ void TrackFilter::conjugate(const Eigen::MatrixXd& M, const Eigen::MatrixXd& X, 
   out.noalias() = W_ * M.transpose();
 }
 
-void TrackFilter::propagate_error_parts(const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q) {
-  conjugate(A, Pm_, Pm_);
-  conjugate(A, Pe_, Pe_);
+void TrackFilter::propagate_error_parts(Mode& m, const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q) {
+  conjugate(A, m.Pm, m.Pm);
+  conjugate(A, m.Pe, m.Pe);
   if (B != nullptr) {
     BR_.noalias() = *B * R_;
     W_.noalias() = BR_ * B->transpose();
-    Pm_ += W_;
-    Pe_ += W_;
+    m.Pm += W_;
+    m.Pe += W_;
   }
-  if (add_q) Pe_ += Q_;
+  if (add_q) m.Pe += m.model.Q;
 }
 
 double TrackFilter::position_share(const Eigen::MatrixXd& Pm, const Eigen::MatrixXd& Pe) {
@@ -132,56 +173,127 @@ double TrackFilter::position_share(const Eigen::MatrixXd& Pm, const Eigen::Matri
 }
 
 void TrackFilter::prior() {
-  if (kf_) {
-    xs_ = kf_->state();
-    Ps_ = kf_->covariance();
-  } else {
-    xs_ = rf_->state();
-    Ps_ = rf_->covariance();
+  if (!imm_) {
+    xs_ = state(modes_[0]);
+    Ps_ = covariance(modes_[0]);
+    return;
+  }
+  // The predicted mixture: sum_j c_j (x_j, P_j + spread), with c_ of this tick's mixing.
+  xs_.setZero();
+  for (std::size_t j = 0; j < modes_.size(); ++j) xs_.noalias() += c_mix_(static_cast<int>(j)) * state(modes_[j]);
+  Ps_.setZero();
+  for (std::size_t j = 0; j < modes_.size(); ++j) {
+    const double w = c_mix_(static_cast<int>(j));
+    d_ = state(modes_[j]) - xs_;
+    Ps_.noalias() += w * covariance(modes_[j]);
+    Ps_.noalias() += (w * d_) * d_.transpose();
   }
 }
 
-void TrackFilter::note_rf_status() {
-  const RobustHinfStatus& s = rf_->status();
-  if (s.failed == 0) return;
+void TrackFilter::mix() {
+  const int k = static_cast<int>(modes_.size());
+  for (int j = 0; j < k; ++j) {
+    c_mix_(j) = 0.0;
+    for (int i = 0; i < k; ++i) c_mix_(j) += Pi_(i, j) * mu_(i);
+  }
+  // Mode j's start (into its workspace first: every mode mixes the others' old states).
+  for (int j = 0; j < k; ++j) {
+    Mode& mj = modes_[static_cast<std::size_t>(j)];
+    mj.x.setZero();
+    for (int i = 0; i < k; ++i) mj.x.noalias() += (Pi_(i, j) * mu_(i) / c_mix_(j)) * state(modes_[static_cast<std::size_t>(i)]);
+    mj.P.setZero();
+    mj.Peo.setZero();
+    mj.Pmo.setZero();
+    for (int i = 0; i < k; ++i) {
+      const Mode& mi = modes_[static_cast<std::size_t>(i)];
+      const double w = Pi_(i, j) * mu_(i) / c_mix_(j);
+      d_ = state(mi) - mj.x;
+      W_.noalias() = (w * d_) * d_.transpose();
+      mj.P.noalias() += w * covariance(mi);
+      mj.P += W_;
+      mj.Peo.noalias() += w * mi.Pe;
+      mj.Peo += W_;
+      mj.Pmo.noalias() += w * mi.Pm;
+    }
+  }
+  for (Mode& m : modes_) {
+    if (m.kf) {
+      m.kf->set_state(m.x, m.P);
+    } else {
+      m.rf->set_state(m.x, m.P);
+    }
+    m.Pe = m.Peo;
+    m.Pm = m.Pmo;
+  }
+}
+
+void TrackFilter::note_rf_status(std::uint32_t failed) {
+  if (failed == 0) return;
   if (rf_failed_steps_ == 0) {
     rf_first_failed_tick_ = ticks_;
-    rf_first_failed_ = s.failed;
+    rf_first_failed_ = failed;
   }
   ++rf_failed_steps_;
-  rf_failed_any_ |= s.failed;
+  rf_failed_any_ |= failed;
+}
+
+void TrackFilter::emit_mode(Mode& m) {
+  // KF: x_{k|k}, P_{k|k}; RF: x_{k+1|k}, P; then x, P and the error parts at the output's time.
+  m.x = state(m);
+  m.P = covariance(m);
+  if (m.kf && c_.output_predicted) {
+    xt_.noalias() = m.model.F * m.x;  // x_{k+1|k} = F x_{k|k}
+    m.x = xt_;
+    conjugate(m.model.F, m.P, m.P);  // P_{k+1|k} = F P F^T + Q
+    m.P += m.model.Q;
+    conjugate(m.model.F, m.Pm, m.Pmo);
+    conjugate(m.model.F, m.Pe, m.Peo);
+    m.Peo += m.model.Q;
+  } else if (m.rf && !c_.output_predicted) {
+    xt_.noalias() = m.model.Finv * m.x;  // x_{k|k} = F^-1 x_{k+1|k}
+    m.x = xt_;
+    conjugate(m.model.Finv, m.P, m.P);  // F^-1 P F^-T
+    // e_k = F^-1 (e_{k+1|k} - w_k): Pm conjugated, Pe less Q first.
+    conjugate(m.model.Finv, m.Pm, m.Pmo);
+    m.Peo = m.Pe - m.model.Q;
+    conjugate(m.model.Finv, m.Peo, m.Peo);
+  } else {
+    m.Pmo = m.Pm;
+    m.Peo = m.Pe;
+  }
 }
 
 void TrackFilter::emit_current() {
   out_.valid = true;
-  prior();  // KF: x_{k|k}, P_{k|k}; RF: x_{k+1|k}, P
-  // x, P and the error parts (Pm_ into A_, Pe_ into Pt_) at the output's time.
-  const Eigen::MatrixXd* pm = &Pm_;
-  const Eigen::MatrixXd* pe = &Pe_;
-  if (kf_ && c_.output_predicted) {
-    xt_.noalias() = F_ * xs_;  // x_{k+1|k} = F x_{k|k}
-    xs_ = xt_;
-    conjugate(F_, Ps_, Ps_);  // P_{k+1|k} = F P F^T + Q
-    Ps_ += Q_;
-    conjugate(F_, Pm_, A_);
-    conjugate(F_, Pe_, Pt_);
-    Pt_ += Q_;
-    pm = &A_;
-    pe = &Pt_;
-  } else if (rf_ && !c_.output_predicted) {
-    xt_.noalias() = Finv_ * xs_;  // x_{k|k} = F^-1 x_{k+1|k}
-    xs_ = xt_;
-    conjugate(Finv_, Ps_, Ps_);  // F^-1 P F^-T
-    // e_k = F^-1 (e_{k+1|k} - w_k): Pm conjugated, Pe less Q first.
-    conjugate(Finv_, Pm_, A_);
-    Pt_ = Pe_ - Q_;
-    conjugate(Finv_, Pt_, Pt_);
-    pm = &A_;
-    pe = &Pt_;
+  for (Mode& m : modes_) emit_mode(m);
+  if (!imm_) {
+    const Mode& m = modes_[0];
+    out_.x = m.x.head<6>();
+    out_.P = c_.covariance_scale * m.P.topLeftCorner<6, 6>();
+    out_.measurement_share = position_share(m.Pmo, m.Peo);
+    return;
   }
+  xs_.setZero();
+  for (std::size_t j = 0; j < modes_.size(); ++j) xs_.noalias() += mu_(static_cast<int>(j)) * modes_[j].x;
+  Ps_.setZero();
+  D_.setZero();
+  Pm_sum_.setZero();
+  Pe_sum_.setZero();
+  for (std::size_t j = 0; j < modes_.size(); ++j) {
+    const Mode& m = modes_[j];
+    const double w = mu_(static_cast<int>(j));
+    d_ = m.x - xs_;
+    D_.noalias() += (w * d_) * d_.transpose();
+    Ps_.noalias() += w * m.P;
+    Pm_sum_.noalias() += w * m.Pmo;
+    Pe_sum_.noalias() += w * m.Peo;
+  }
+  Pe_sum_ += D_;
   out_.x = xs_.head<6>();
-  out_.P = Ps_.topLeftCorner<6, 6>();
-  out_.measurement_share = position_share(*pm, *pe);
+  out_.P_spread = D_.topLeftCorner<6, 6>();
+  out_.P = c_.covariance_scale * Ps_.topLeftCorner<6, 6>() + out_.P_spread;
+  out_.measurement_share = position_share(Pm_sum_, Pe_sum_);
+  out_.manoeuvre_probability = mu_(1);
 }
 
 const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
@@ -194,9 +306,10 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
       out_.measured = true;
       out_.x.head<3>() = *measurement;
       out_.x.tail<3>().setZero();
-      out_.P.setZero();
-      out_.P.topLeftCorner<3, 3>() = measurement_noise(*measurement);
-      out_.P.bottomRightCorner<3, 3>().diagonal().setConstant(c_.init_velocity_sigma * c_.init_velocity_sigma);
+      Matrix6d P = Matrix6d::Zero();
+      P.topLeftCorner<3, 3>() = measurement_noise(*measurement);
+      P.bottomRightCorner<3, 3>().diagonal().setConstant(c_.init_velocity_sigma * c_.init_velocity_sigma);
+      out_.P = c_.covariance_scale * P;
     }
     return out_;
   }
@@ -208,9 +321,19 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
     }
     return out_;
   }
+  if (measurement == nullptr && coast_ + 1 > c_.max_coast) {
+    ++coast_;
+    tracking_ = false;
+    ++coast_drops_;
+    out_.valid = false;
+    return out_;
+  }
+  if (imm_) mix();
+  std::uint32_t failed = 0;
   if (measurement != nullptr) {
     const Eigen::Vector3d& p = *measurement;
-    if (kf_) kf_->predict();  // x_{k|k-1}; the RF state already is
+    for (Mode& m : modes_)
+      if (m.kf) m.kf->predict();  // x_{k|k-1}; the RF state already is
     prior();
     if (c_.gate > 0) {
       const Eigen::Vector3d nu = p - xs_.head<3>();
@@ -229,43 +352,61 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
       const double r = s1 > s0 ? s1 / s0 : s0 / s1;
       if (r > c_.noise_update_ratio) {
         ++rebuilds_;
-        if (rf_) {
-          const Eigen::MatrixXd pt = rf_->pt();
-          build(xs_, Ps_, &pt, p);
-        } else {
-          build(xs_, Ps_, nullptr, p);
-        }
+        build_all(p, true);
       }
     }
     y_ = p;
-    if (kf_) {
-      propagate_error_parts(F_, nullptr, true);  // the predict above
-      kf_->update(y_);
-      A_.setIdentity();
-      A_.noalias() -= kf_->gain() * H_;  // I - K H
-      propagate_error_parts(A_, &kf_->gain(), false);
-    } else {
-      rf_->step(y_);
-      note_rf_status();
-      propagate_error_parts(rf_->transition(), &rf_->gain(), true);  // xhat+ = A xhat + G y
+    for (Mode& m : modes_) {
+      if (m.kf) propagate_error_parts(m, m.model.F, nullptr, true);  // the predict above
+      if (imm_) {
+        // The likelihood of y under this mode's prior (header comment).
+        const Eigen::Vector3d nu = p - state(m).head<3>();
+        const Eigen::LLT<Eigen::Matrix3d> llt(Eigen::Matrix3d(m.Pe.topLeftCorner<3, 3>() + R_));
+        if (llt.info() == Eigen::Success) {
+          const Eigen::Matrix3d L = llt.matrixL();
+          const double log_det = 2.0 * (std::log(L(0, 0)) + std::log(L(1, 1)) + std::log(L(2, 2)));
+          m.log_likelihood = -0.5 * (nu.dot(llt.solve(nu)) + log_det + 3.0 * std::log(2.0 * kPi));
+        } else {
+          m.log_likelihood = -std::numeric_limits<double>::infinity();
+        }
+      }
+      if (m.kf) {
+        m.kf->update(y_);
+        A_.setIdentity();
+        A_.noalias() -= m.kf->gain() * H_;  // I - K H
+        propagate_error_parts(m, A_, &m.kf->gain(), false);
+      } else {
+        failed |= m.rf->step(y_).failed;
+        propagate_error_parts(m, m.rf->transition(), &m.rf->gain(), true);  // xhat+ = A xhat + G y
+      }
+    }
+    if (imm_) {
+      // mu_j = c_j L_j / sum, in logarithms (the likelihoods of millimetre noise are large).
+      double top = -std::numeric_limits<double>::infinity();
+      for (int j = 0; j < 2; ++j) top = std::max(top, std::log(c_mix_(j)) + modes_[static_cast<std::size_t>(j)].log_likelihood);
+      if (std::isfinite(top)) {
+        for (int j = 0; j < 2; ++j)
+          mu_(j) = std::exp(std::log(c_mix_(j)) + modes_[static_cast<std::size_t>(j)].log_likelihood - top);
+        mu_ /= mu_.sum();
+      } else {
+        mu_ = c_mix_;
+      }
     }
     coast_ = 0;
     out_.measured = true;
   } else {
-    if (++coast_ > c_.max_coast) {
-      tracking_ = false;
-      ++coast_drops_;
-      out_.valid = false;
-      return out_;
+    ++coast_;
+    for (Mode& m : modes_) {
+      if (m.kf) {
+        m.kf->predict();
+      } else {
+        failed |= m.rf->predict_only().failed;
+      }
+      propagate_error_parts(m, m.kf ? m.model.F : m.rf->transition(), nullptr, true);
     }
-    if (kf_) {
-      kf_->predict();
-    } else {
-      rf_->predict_only();
-      note_rf_status();
-    }
-    propagate_error_parts(kf_ ? F_ : rf_->transition(), nullptr, true);
+    if (imm_) mu_ = c_mix_;
   }
+  if (c_.kind == FilterKind::kRobustHinf) note_rf_status(failed);
   emit_current();
   return out_;
 }

@@ -5,9 +5,33 @@
 // Model (motion_model, motion_model.hpp), dt = 1 / fps:
 //   kConstantVelocity (default): the paper's constant-velocity model (eqs. 16-21), state
 //     [p v] (6), acceleration noise of spectral density accel_psd (m^2/s^3);
-//   kConstantAcceleration: state [p v a] (9), jerk noise of spectral density jerk_psd (m^2/s^5).
+//   kConstantAcceleration: state [p v a] (9), jerk noise of spectral density jerk_psd (m^2/s^5);
+//   kImm: an interacting multiple model of two constant-velocity modes (below).
 // Whatever the model, the output is the position/velocity part: TrackOutput x = [p v] (6) and P
-// its 6 x 6 block of the state covariance.
+// its 6 x 6 block of the state covariance, times covariance_scale (the reported covariance; the
+// state and the gains do not depend on it).
+//
+// Interacting multiple model (kImm; Blom & Bar-Shalom, IEEE TAC 33(8) 1988; Bar-Shalom, Li &
+// Kirubarajan, Estimation with Applications to Tracking and Navigation, 2001, sec. 11.6): the
+// chosen filter (KF or RF) runs twice side by side, mode 0 ("quiet") with accel_psd and mode 1
+// ("manoeuvre") with manoeuvre_psd, and the robot switches between them per tick with
+// probability s = switch_probability (the Markov chain Pi = [[1 - s, s], [s, 1 - s]]). Per tick,
+// on the filters' states x_i, P_i (the KF's filtered state, the RF's one-step prediction) and
+// the modes' probabilities mu_i:
+//   mixing:      c_j = sum_i Pi_ij mu_i,  w_ij = Pi_ij mu_i / c_j,
+//                x0_j = sum_i w_ij x_i,   P0_j = sum_i w_ij (P_i + d_ij d_ij^T), d_ij = x_i - x0_j,
+//                and each mode's filter restarts its step from (x0_j, P0_j); the error parts
+//                alike (below): Pe0_j with the spread d d^T, Pm0_j = sum_i w_ij Pm_i without it
+//                (the modes' disagreement is about the motion, not the measurement noise);
+//   likelihood:  with a measurement y, nu_j = y - H x_j- and S_j = H Pe_j- H^T + R (x_j-, Pe_j- the
+//                mode's prior and its error covariance under its own model: for the RF the
+//                nominal one, not its H-infinity bound P), L_j = N(nu_j; 0, S_j);
+//   probability: mu_j = c_j L_j / sum_k c_k L_k (mu_j = c_j without a measurement);
+//   output:      x = sum_j mu_j x_j, D = sum_j mu_j (x_j - x)(x_j - x)^T,
+//                P = covariance_scale sum_j mu_j P_j + D (D, TrackOutput::P_spread, is an error
+//                in metres, not a filter's bound, so it is not scaled),
+//                share over Pm = sum_j mu_j Pm_j and Pe = sum_j mu_j Pe_j + D.
+// A (re)start sets both modes to the start state and mu = (1/2, 1/2), the chain's stationary law.
 //
 // Measurement noise R (3 x 3, camera frame), for a measured point p at depth z = p.z:
 //   depth model (noise = kDepth):
@@ -40,7 +64,8 @@
 //       [0, 0, I]]: the prediction stepped back by one tick).
 //   output_predicted = true gives the one-step prediction instead: RF its raw state x_{k+1|k},
 //   P; KF F x_{k|k}, F P F^T + Q.
-//   none: x = [y, 0], P = blockdiag(R, sv^2 I3), valid only on ticks with a measurement.
+//   none: x = [y, 0], P = covariance_scale blockdiag(R, sv^2 I3), valid only on ticks with a
+//   measurement.
 //
 // Measurement share (TrackOutput::measurement_share, docs/algorithms.md §8): the filter also
 // carries two parts of its estimation error. Both filters are linear in the measurements,
@@ -70,6 +95,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 namespace rgbdflow::filters {
 
@@ -85,6 +111,8 @@ struct TrackFilterConfig {
   MotionModelKind motion_model = MotionModelKind::kConstantVelocity;
   double accel_psd = 0.5;  // m^2/s^3, constant-velocity model
   double jerk_psd = 1.0;   // m^2/s^5, constant-acceleration model
+  double manoeuvre_psd = 10.0;       // m^2/s^3, IMM: the manoeuvre mode's accel_psd
+  double switch_probability = 0.05;  // IMM: per tick, from either mode to the other, in (0, 1)
   NoiseModel noise = NoiseModel::kDepth;
   double measurement_sigma = 0.01;       // m, fixed model
   double measurement_scale = 1.0;        // multiplies both models' sigmas (tuned)
@@ -100,7 +128,8 @@ struct TrackFilterConfig {
   double gate = 8.0;                     // Mahalanobis distance; 0 = off
   bool output_predicted = false;
   // The reported covariance is covariance_scale x the filter's own P (the state and the gains do
-  // not change). The tuning procedure chooses it so that the NEES is consistent (tuning.hpp).
+  // not change; the IMM adds its spread D unscaled). The tuning procedure chooses it so that the
+  // NEES is consistent (tuning.hpp).
   double covariance_scale = 1.0;
   RobustHinfTuning rf;  // theta, alpha, n, m1, ... (robust filter only)
 };
@@ -110,8 +139,11 @@ struct TrackOutput {
   bool measured = false;
   bool initialised = false;       // this tick (re)started the track
   Vector6d x = Vector6d::Zero();  // [p v], whatever the model
-  Matrix6d P = Matrix6d::Identity();
+  Matrix6d P = Matrix6d::Identity();  // the reported covariance (covariance_scale applied)
   double measurement_share = 1.0;  // of P's position block, from the measurement noise (above)
+  // IMM: D, the part of P from the modes' spread (zero for one model), and mode 1's probability.
+  Matrix6d P_spread = Matrix6d::Zero();
+  double manoeuvre_probability = 0.0;
 };
 
 class TrackFilter {
@@ -127,13 +159,15 @@ class TrackFilter {
   Eigen::Matrix3d measurement_noise(const Eigen::Vector3d& p) const;
 
   const TrackOutput& output() const { return out_; }
-  int state_size() const { return n_; }  // of the motion model: 6 or 9
+  int state_size() const { return n_; }  // of the motion model (of each IMM mode): 6 or 9
+  int modes() const { return static_cast<int>(modes_.size()); }  // 2 for the IMM, else 1
   std::uint64_t ticks() const { return ticks_; }
   std::uint64_t gate_resets() const { return gate_resets_; }
   std::uint64_t coast_drops() const { return coast_drops_; }
   std::uint64_t rebuilds() const { return rebuilds_; }
-  // Robust filter only: steps whose conditions failed, over all (re)built filters; the first
-  // failed tick is 1-based over this track filter's ticks (0 = never).
+  // Robust filter only: steps whose conditions failed, over all (re)built filters (an IMM tick
+  // counts once, whichever of its modes failed); the first failed tick is 1-based over this track
+  // filter's ticks (0 = never).
   std::uint64_t rf_failed_steps() const { return rf_failed_steps_; }
   std::uint64_t rf_first_failed_tick() const { return rf_first_failed_tick_; }
   std::uint32_t rf_first_failed() const { return rf_first_failed_; }
@@ -141,31 +175,45 @@ class TrackFilter {
   const TrackFilterConfig& config() const { return c_; }
 
  private:
+  // One motion model's filter and its error parts (one for CV and CA, two for the IMM).
+  struct Mode {
+    MotionModel model;  // F, Finv, H, Q; R per build()
+    std::unique_ptr<KalmanFilter> kf;
+    std::unique_ptr<RobustHinfFilter> rf;
+    Eigen::MatrixXd Pm, Pe;         // the error's measurement-driven part and the whole (header comment)
+    Eigen::VectorXd x;              // at the output's time (emit_current), and the mixed start (mix)
+    Eigen::MatrixXd P, Pmo, Peo;    // likewise
+    double log_likelihood = 0.0;    // of this tick's measurement (IMM)
+  };
+
   void start(const Eigen::Vector3d& p);
-  void build(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd* pt, const Eigen::Vector3d& p);
-  void prior();  // xs_, Ps_ = the filter's state and covariance
-  void note_rf_status();
+  void build(Mode& m, const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd* pt,
+             const Eigen::Vector3d& p);
+  void build_all(const Eigen::Vector3d& p, bool keep_pt);  // every mode from its own state
+  const Eigen::VectorXd& state(const Mode& m) const { return m.kf ? m.kf->state() : m.rf->state(); }
+  const Eigen::MatrixXd& covariance(const Mode& m) const { return m.kf ? m.kf->covariance() : m.rf->covariance(); }
+  void prior();  // xs_, Ps_ = the filters' state and covariance (IMM: combined with c_)
+  void mix();    // IMM mixing (header comment)
+  void note_rf_status(std::uint32_t failed);
+  void emit_mode(Mode& m);  // m.x, P, Pmo, Peo at the output's time
   void emit_current();
   // out = M X M^T (W_ as workspace; out may be X).
   void conjugate(const Eigen::MatrixXd& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& out);
-  // Pm_, Pe_ through one step x+ = A x + B y (B null: no measurement); Q added to Pe_ when asked.
-  void propagate_error_parts(const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q);
+  // m.Pm, m.Pe through one step x+ = A x + B y (B null: no measurement); Q added to Pe when asked.
+  void propagate_error_parts(Mode& m, const Eigen::MatrixXd& A, const Eigen::MatrixXd* B, bool add_q);
   // tr(Pm) / tr(Pe) over the position block, in [0, 1].
   static double position_share(const Eigen::MatrixXd& Pm, const Eigen::MatrixXd& Pe);
 
   TrackFilterConfig c_;
-  MotionModel model_;
   int n_ = 6;
-  Eigen::MatrixXd F_, Finv_, Q_;
-  // Workspace of the state size, allocated at construction: the full state, its covariance and
-  // a product.
-  Eigen::VectorXd xs_, xt_;
-  Eigen::MatrixXd Ps_, Pt_;
-  // The error's measurement-driven part and the whole under the nominal model (see the header
-  // comment), and their workspace.
-  Eigen::MatrixXd Pm_, Pe_, A_, W_, BR_, H_;
-  std::unique_ptr<KalmanFilter> kf_;
-  std::unique_ptr<RobustHinfFilter> rf_;
+  std::vector<Mode> modes_;
+  bool imm_ = false;
+  Eigen::Matrix2d Pi_ = Eigen::Matrix2d::Identity();  // IMM: the mode transition probabilities
+  Eigen::Vector2d mu_ = Eigen::Vector2d(1.0, 0.0), c_mix_ = Eigen::Vector2d(1.0, 0.0);
+  // Workspace of the state size, allocated at construction: the full state, its covariance, a
+  // product and the IMM's mixing and spread.
+  Eigen::VectorXd xs_, xt_, d_;
+  Eigen::MatrixXd Ps_, Pt_, A_, W_, BR_, H_, D_, Pm_sum_, Pe_sum_;
   bool tracking_ = false;
   int coast_ = 0;
   double sigma_in_use_ = 0;

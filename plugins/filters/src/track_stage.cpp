@@ -37,14 +37,23 @@ void TrackStage::declare(StageSpec<TrackStageOptions>& s) {
   s.param("fps", &O::fps).exclusive_minimum(0).describe("tick rate, Hz (dt = 1/fps)");
   s.choice("motion_model",
            Choices<MotionModelKind>{{"constant_velocity", MotionModelKind::kConstantVelocity},
-                                    {"constant_acceleration", MotionModelKind::kConstantAcceleration}},
+                                    {"constant_acceleration", MotionModelKind::kConstantAcceleration},
+                                    {"imm", MotionModelKind::kImm}},
            &O::motion_model)
       .describe(
-          "motion model: constant velocity (state [p v], the paper's) or constant acceleration (state [p v a]); "
-          "the estimate is [p v] either way");
+          "motion model: constant velocity (state [p v], the paper's), constant acceleration (state [p v a]) or an "
+          "interacting multiple model of a quiet (accel_psd) and a manoeuvre (manoeuvre_psd) constant-velocity "
+          "mode; the estimate is [p v] either way");
   s.param("accel_psd", &O::accel_psd)
       .minimum(0)
       .describe("constant velocity: acceleration noise spectral density q, m^2/s^3 (Q of the CV model)");
+  s.param("manoeuvre_psd", &O::manoeuvre_psd)
+      .minimum(0)
+      .describe("imm: the manoeuvre mode's acceleration noise spectral density, m^2/s^3");
+  s.param("switch_probability", &O::switch_probability)
+      .exclusive_minimum(0)
+      .describe("imm: probability per tick of switching between the quiet and the manoeuvre mode, < 1");
+  s.rule("/switch_probability", "switch_probability < 1", [](const O& o) { return o.switch_probability < 1; });
   s.param("jerk_psd", &O::jerk_psd)
       .minimum(0)
       .describe("constant acceleration: jerk noise spectral density q, m^2/s^5 (Q of the CA model)");
@@ -77,7 +86,6 @@ void TrackStage::configure(const TrackStageOptions& options, const StageContext&
   c.dt = 1.0 / options.fps;
   if (ctx.camera >= 0 && ctx.camera_spec().ir.fx > 0) c.focal_px = ctx.camera_spec().ir.fx;
   filter_ = std::make_unique<TrackFilter>(c);
-  covariance_scale_ = c.covariance_scale;
   K_ = ctx.camera >= 0 ? ctx.camera_spec().correction.residual_covariance : Eigen::Matrix3d::Zero();
 }
 
@@ -96,7 +104,7 @@ void TrackStage::process(StageIO& io) {
   if (measured) e->measurement = pose->position;
   if (o.valid) {
     e->x = o.x;
-    e->P = covariance_scale_ * o.P;
+    e->P = o.P;  // covariance_scale applied by the filter
     e->measurement_share = o.measurement_share;
     e->distance = o.x.head<3>().norm();
   }

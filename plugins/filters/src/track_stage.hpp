@@ -39,7 +39,6 @@ class TrackStage : public StageOf<TrackStageOptions> {
   Input<PoseMeasurement> pose_;
   Output<TrackEstimate> estimate_;
   std::string node_id_;
-  double covariance_scale_ = 1.0;
   std::unique_ptr<TrackFilter> filter_;
   Eigen::Matrix3d K_ = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d rotation_ = Eigen::Matrix3d::Identity();

@@ -4,12 +4,15 @@
 // sequences and writes the best parameters of each of the four.
 // Inputs:  poses  PoseMeasurement per camera (camera frame, with ground truth)
 // Outputs: none; OUT/tuning.json ("kf", "rf": constant velocity; "kf_ca", "rf_ca": constant
-//          acceleration; each with its covariance_scale and the fusion's coasting bounds
-//          max_coast_s and max_sigma_m, tuning.hpp) and OUT/tuning.md (OUT: the output folder).
+//          acceleration; "kf_imm", "rf_imm": the interacting multiple model, whose modes are the
+//          tuned constant-velocity filter's; each with its covariance_scale and the fusion's
+//          coasting bounds max_coast_s and max_sigma_m, tuning.hpp) and OUT/tuning.md (OUT: the
+//          output folder).
 // Params:  accel_psd           grid axis of both filters, constant velocity
 //          jerk_psd            grid axis of both filters, constant acceleration (in place of accel_psd)
 //          measurement_scale   grid axis of both filters, both models
 //          theta, alpha, n_scale          extra grid axes of the robust filter
+//          manoeuvre_psd, switch_probability  grid axes of the IMM (with accel_psd, measurement_scale)
 //          required_sigma_m    0.02: the accuracy reported ticks must have (caps max_sigma_m)
 // Procedure: each camera's sequence (measurement when the pose is valid; ground truth moved into
 //   that camera's frame with the rig's calibrated extrinsics) is run through exactly the filter the
@@ -50,6 +53,14 @@ class TuneStage final : public StageOf<TuningGrid> {
     s.param("theta", &TuningGrid::theta).schema(axis).describe("robust filter: H-infinity bound grid");
     s.param("alpha", &TuningGrid::alpha).schema(axis).describe("robust filter: uncertainty scaling grid");
     s.param("n_scale", &TuningGrid::n_scale).schema(axis).describe("robust filter: scale of N grid");
+    s.param("manoeuvre_psd", &TuningGrid::manoeuvre_psd)
+        .schema(axis)
+        .describe("IMM: the manoeuvre mode's acceleration spectral density grid, m^2/s^3 (values above accel_psd)");
+    const nlohmann::json probability = {
+        {"items", {{"type", "number"}, {"exclusiveMinimum", 0}, {"exclusiveMaximum", 1}}}, {"minItems", 1}};
+    s.param("switch_probability", &TuningGrid::switch_probability)
+        .schema(probability)
+        .describe("IMM: per-tick mode switch probability grid, in (0, 1)");
     s.param("required_sigma_m", &TuningGrid::required_sigma_m)
         .exclusive_minimum(0)
         .describe("the accuracy reported ticks must have: caps the coasting bound max_sigma_m, m");
@@ -95,24 +106,30 @@ class TuneStage final : public StageOf<TuningGrid> {
     nlohmann::json j = {{"procedure", "grid search of position RMS over ticks with an estimate and truth (tuning.hpp)"},
                         {"ticks", all.size()}};
     std::string md =
-        "| filter | motion_model | accel_psd | jerk_psd | measurement_scale | theta | alpha | n_scale | RMS (m) | "
-        "ticks | covariance_scale | max_coast_s | max_sigma_m | coasting ticks beyond 3 sigma |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    for (MotionModelKind model : {MotionModelKind::kConstantVelocity, MotionModelKind::kConstantAcceleration}) {
+        "| filter | motion_model | accel_psd | jerk_psd | manoeuvre_psd | switch_probability | measurement_scale | "
+        "theta | alpha | n_scale | RMS (m) | ticks | covariance_scale | max_coast_s | max_sigma_m | coasting ticks "
+        "beyond 3 sigma |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    // The constant-velocity winners, per filter: the IMM's modes are theirs.
+    TrackFilterConfig tuned_cv[2];
+    for (MotionModelKind model :
+         {MotionModelKind::kConstantVelocity, MotionModelKind::kConstantAcceleration, MotionModelKind::kImm}) {
       const bool ca = model == MotionModelKind::kConstantAcceleration;
-      const std::string model_name = ca ? "constant_acceleration" : "constant_velocity";
+      const bool imm = model == MotionModelKind::kImm;
+      const std::string model_name = ca ? "constant_acceleration" : imm ? "imm" : "constant_velocity";
       for (FilterKind kind : {FilterKind::kKalman, FilterKind::kRobustHinf}) {
-        TrackFilterConfig cfg = base;
+        const bool rf = kind == FilterKind::kRobustHinf;
+        TrackFilterConfig cfg = imm ? tuned_cv[rf] : base;
         cfg.kind = kind;
         cfg.motion_model = model;
-        const bool rf = kind == FilterKind::kRobustHinf;
         const TuningResult r = tune_filter(cfg, all, grid_);
+        if (model == MotionModelKind::kConstantVelocity) tuned_cv[rf] = r.best;
         const auto& b = r.best_point;
         const double cov_scale = consistent_covariance_scale(r.best, all);
         TrackFilterConfig tuned = r.best;
         tuned.covariance_scale = cov_scale;
         const CoastBounds coast = choose_coast_bounds(study_coasting(tuned, all), 0.01, grid_.required_sigma_m);
-        const std::string name = std::string(rf ? "rf" : "kf") + (ca ? "_ca" : "");
+        const std::string name = std::string(rf ? "rf" : "kf") + (ca ? "_ca" : imm ? "_imm" : "");
         j[name] = {{"motion_model", model_name},
                    {"measurement_scale", b.measurement_scale},
                    {"covariance_scale", cov_scale},
@@ -125,12 +142,17 @@ class TuneStage final : public StageOf<TuningGrid> {
                    {"coast_ticks_studied", coast.ticks},
                    {"coast_beyond_3sigma", coast.beyond}};
         j[name][ca ? "jerk_psd" : "accel_psd"] = ca ? b.jerk_psd : b.accel_psd;
+        if (imm) {
+          j[name]["manoeuvre_psd"] = b.manoeuvre_psd;
+          j[name]["switch_probability"] = b.switch_probability;
+        }
         if (rf) {
           j[name]["theta"] = b.theta;
           j[name]["alpha"] = b.alpha;
           j[name]["n_scale"] = b.n_scale;
         }
-        const std::string psd = ca ? fmt::format("- | {}", b.jerk_psd) : fmt::format("{} | -", b.accel_psd);
+        const std::string psd = (ca ? fmt::format("- | {}", b.jerk_psd) : fmt::format("{} | -", b.accel_psd)) +
+                                (imm ? fmt::format(" | {} | {}", b.manoeuvre_psd, b.switch_probability) : " | - | -");
         const std::string coast_md = fmt::format("{:.3f} | {:.4f} (p99 {:.4f}) | {} of {}", coast.max_coast_s,
                                                  coast.max_sigma_m, coast.sigma_p99, coast.beyond, coast.ticks);
         md += rf ? fmt::format("| RF | {} | {} | {} | {} | {} | {} | {:.5f} | {} | {:.3g} | {} |\n", model_name, psd,
@@ -139,10 +161,12 @@ class TuneStage final : public StageOf<TuningGrid> {
                  : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} | {:.3g} | {} |\n", model_name, psd,
                                b.measurement_scale, b.rms, b.ticks_estimated, cov_scale, coast_md);
         spdlog::warn(
-            "filters.tune: best {} ({}): {} {}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points); "
+            "filters.tune: best {} ({}): {} {}{}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points); "
             "covariance_scale {:.3g}; coasting: max_coast_s {:.3f}, max_sigma_m {:.4f} (p99 {:.4f}; {} of {} coasting "
             "ticks beyond 3 sigma)",
-            name, model_name, ca ? "jerk_psd" : "accel_psd", ca ? b.jerk_psd : b.accel_psd, b.measurement_scale,
+            name, model_name, ca ? "jerk_psd" : "accel_psd", ca ? b.jerk_psd : b.accel_psd,
+            imm ? fmt::format(", manoeuvre_psd {}, switch_probability {}", b.manoeuvre_psd, b.switch_probability) : "",
+            b.measurement_scale,
             rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "", b.rms,
             b.ticks_estimated, r.points.size(), cov_scale, coast.max_coast_s, coast.max_sigma_m, coast.sigma_p99,
             coast.beyond, coast.ticks);

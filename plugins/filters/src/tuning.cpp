@@ -26,8 +26,11 @@ TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const Tun
   }
   p.motion_model = config.motion_model;
   const bool ca = config.motion_model == MotionModelKind::kConstantAcceleration;
+  const bool imm = config.motion_model == MotionModelKind::kImm;
   p.accel_psd = ca ? 0.0 : config.accel_psd;
   p.jerk_psd = ca ? config.jerk_psd : 0.0;
+  p.manoeuvre_psd = imm ? config.manoeuvre_psd : 0.0;
+  p.switch_probability = imm ? config.switch_probability : 0.0;
   p.measurement_scale = config.measurement_scale;
   p.theta = config.rf.theta;
   p.alpha = config.rf.alpha;
@@ -40,20 +43,50 @@ double consistent_covariance_scale(const TrackFilterConfig& config, std::span<co
   TrackFilterConfig c = config;
   c.covariance_scale = 1.0;
   TrackFilter f(c);
-  std::vector<double> nees;
+  // Per tick: the error, the filters' part A of the position covariance and the IMM's spread D
+  // (zero for one model): the reported covariance is s A + D.
+  std::vector<Eigen::Vector3d> errors;
+  std::vector<Eigen::Matrix3d> parts, spreads;
+  bool spread = false;
   for (const TuningSample& s : samples) {
     const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
     if (!o.valid || !s.has_truth) continue;
-    const Eigen::LLT<Eigen::Matrix3d> llt(o.P.topLeftCorner<3, 3>());
-    if (llt.info() != Eigen::Success) continue;
-    const Eigen::Vector3d e = o.x.head<3>() - s.true_frame_truth;
-    nees.push_back(e.dot(llt.solve(e)));
+    const Eigen::Matrix3d D = o.P_spread.topLeftCorner<3, 3>();
+    const Eigen::Matrix3d A = o.P.topLeftCorner<3, 3>() - D;
+    if (Eigen::LLT<Eigen::Matrix3d>(A).info() != Eigen::Success) continue;
+    errors.push_back(o.x.head<3>() - s.true_frame_truth);
+    parts.push_back(A);
+    spreads.push_back(D);
+    spread = spread || !D.isZero(0.0);
   }
-  if (nees.empty()) return 1.0;
-  // The 95th percentile (nearest rank) onto the 95% bound of chi-square with 3 dof.
-  const auto q = nees.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.95 * static_cast<double>(nees.size())) - 1);
-  std::nth_element(nees.begin(), q, nees.end());
-  return std::max(*q / kChi2Dof3P95, 1e-6);
+  if (errors.empty()) return 1.0;
+  // At least ceil(0.95 n) ticks within the 95% bound of chi-square with 3 dof (nearest rank).
+  const auto need = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(errors.size())));
+  if (!spread) {
+    // NEES scales as 1/s: the 95th percentile of the NEES at s = 1 onto the bound.
+    std::vector<double> nees(errors.size());
+    for (std::size_t k = 0; k < errors.size(); ++k) nees[k] = errors[k].dot(parts[k].llt().solve(errors[k]));
+    const auto q = nees.begin() + static_cast<std::ptrdiff_t>(need - 1);
+    std::nth_element(nees.begin(), q, nees.end());
+    return std::max(*q / kChi2Dof3P95, 1e-6);
+  }
+  // With the spread, the share within grows with s: bisection (in log s) for the smallest s.
+  const auto within = [&](double s) {
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < errors.size(); ++k) {
+      const Eigen::Matrix3d P = s * parts[k] + spreads[k];
+      n += errors[k].dot(P.llt().solve(errors[k])) <= kChi2Dof3P95;
+    }
+    return n >= need;
+  };
+  double lo = std::log(1e-6), hi = std::log(1e6);
+  if (within(std::exp(lo))) return 1e-6;
+  if (!within(std::exp(hi))) return 1e6;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (within(std::exp(mid)) ? hi : lo) = mid;
+  }
+  return std::exp(hi);
 }
 
 CoastStudy study_coasting(const TrackFilterConfig& config, std::span<const TuningSample> samples, int period,
@@ -123,38 +156,53 @@ TuningResult tune_filter(const TrackFilterConfig& base, std::span<const TuningSa
   const bool rf = base.kind == FilterKind::kRobustHinf;
   if (samples.empty()) throw std::invalid_argument("tune_filter: empty sequence");
   const bool ca = base.motion_model == MotionModelKind::kConstantAcceleration;
+  const bool imm = base.motion_model == MotionModelKind::kImm;
   const auto& psds = ca ? grid.jerk_psd : grid.accel_psd;
   if (psds.empty() || grid.measurement_scale.empty() ||
-      (rf && (grid.theta.empty() || grid.alpha.empty() || grid.n_scale.empty()))) {
+      (rf && !imm && (grid.theta.empty() || grid.alpha.empty() || grid.n_scale.empty())) ||
+      (imm && (grid.manoeuvre_psd.empty() || grid.switch_probability.empty()))) {
     throw std::invalid_argument("tune_filter: every grid axis needs at least one value");
   }
   const std::vector<double> one{0.0};
-  const auto& thetas = rf ? grid.theta : one;
-  const auto& alphas = rf ? grid.alpha : one;
-  const auto& nscales = rf ? grid.n_scale : one;
+  // The IMM keeps the base's robust-filter values (its modes are the tuned CV filter's).
+  const bool rf_axes = rf && !imm;
+  const auto& thetas = rf_axes ? grid.theta : one;
+  const auto& alphas = rf_axes ? grid.alpha : one;
+  const auto& nscales = rf_axes ? grid.n_scale : one;
+  const auto& manoeuvres = imm ? grid.manoeuvre_psd : one;
+  const auto& switches = imm ? grid.switch_probability : one;
   TuningResult r;
   r.best_point.rms = std::numeric_limits<double>::infinity();
   r.best = base;
   for (double q : psds) {
-    for (double scale : grid.measurement_scale) {
-      for (double theta : thetas) {
-        for (double alpha : alphas) {
-          for (double ns : nscales) {
-            TrackFilterConfig c = base;
-            (ca ? c.jerk_psd : c.accel_psd) = q;
-            c.measurement_scale = scale;
-            if (rf) {
-              c.rf.theta = theta;
-              c.rf.alpha = alpha;
-              c.rf.n = base.rf.n * ns;
-            }
-            TuningPoint p = evaluate_filter(c, samples);
-            p.n_scale = rf ? ns : 0.0;
-            if (!rf) p.theta = p.alpha = 0.0;
-            r.points.push_back(p);
-            if (p.rms < r.best_point.rms) {
-              r.best_point = p;
-              r.best = c;
+    for (double qm : manoeuvres) {
+      if (imm && !(qm > q)) continue;  // the manoeuvre mode is the noisier one
+      for (double sw : switches) {
+        for (double scale : grid.measurement_scale) {
+          for (double theta : thetas) {
+            for (double alpha : alphas) {
+              for (double ns : nscales) {
+                TrackFilterConfig c = base;
+                (ca ? c.jerk_psd : c.accel_psd) = q;
+                c.measurement_scale = scale;
+                if (imm) {
+                  c.manoeuvre_psd = qm;
+                  c.switch_probability = sw;
+                }
+                if (rf_axes) {
+                  c.rf.theta = theta;
+                  c.rf.alpha = alpha;
+                  c.rf.n = base.rf.n * ns;
+                }
+                TuningPoint p = evaluate_filter(c, samples);
+                p.n_scale = rf ? (rf_axes ? ns : base.rf.n / RobustHinfTuning{}.n) : 0.0;
+                if (!rf) p.theta = p.alpha = 0.0;
+                r.points.push_back(p);
+                if (p.rms < r.best_point.rms) {
+                  r.best_point = p;
+                  r.best = c;
+                }
+              }
             }
           }
         }

@@ -10,15 +10,24 @@
 //                density of the configuration's motion model: accel_psd (m^2/s^3) for constant
 //                velocity, jerk_psd (m^2/s^5) for constant acceleration
 //     RF only:   x theta x alpha x n_scale (N = n_scale * base n)
-// (the RF axes are ignored for the KF, the jerk_psd axis for constant velocity and the
-// accel_psd axis for constant acceleration). Ties keep the first point in grid order.
+//     IMM:       accel_psd (the quiet mode) x manoeuvre_psd (only values above accel_psd) x
+//                switch_probability x measurement_scale; the robust filter's theta, alpha and N
+//                are the base configuration's (the tune stage passes the tuned constant-velocity
+//                RF: the IMM's modes are that filter)
+// (the RF axes are ignored for the KF, the jerk_psd axis for constant velocity and the IMM, and
+// the accel_psd axis for constant acceleration). Ties keep the first point in grid order.
 // Then the covariance the tuned filter reports is calibrated: over the same ticks, with the truth
 // in the camera's true frame (so that the rig's own errors, which the rig's uncertainty accounts
 // for, do not enter), NEES_k = e_k^T P_k^-1 e_k (P_k the 3 x 3 position block), and
 //     covariance_scale = q95(NEES_k) / 7.81473  (q95: the 95th percentile, nearest rank; 7.81473
 //                        the 95% point of chi-square with 3 dof),
 // so that 95% of the ticks are within the 95% bound with the scaled covariance, as they are for
-// a consistent one.
+// a consistent one. For the IMM, whose reported covariance is s A_k + D_k (A_k the modes' part,
+// D_k their spread, which is not scaled; track_filter.hpp), the NEES does not scale as 1/s: the
+// scale is the smallest s with at least the same number of ticks, ceil(0.95 n), within the bound
+// (bisection in log s over [1e-6, 1e6]; the same s as above when every D_k is zero).
+// The coasting study below sees the covariance as the stages report it (covariance_scale
+// applied by TrackFilter).
 // Last, the coasting bounds of the fusion (fusion.ci max_coast_s and max_sigma_m), with the tuned
 // filter and its covariance_scale: full occlusions are simulated on the same sequence, a gap of
 // max_coast + 1 ticks (every measurement removed) in every `period` ticks, at `offsets` phases
@@ -66,6 +75,8 @@ struct TuningGrid {
   std::vector<double> theta{0.3, 0.5, 0.8};    // RF only
   std::vector<double> alpha{0.05, 0.1, 0.2};   // RF only
   std::vector<double> n_scale{0.5, 1.0, 2.0};  // RF only
+  std::vector<double> manoeuvre_psd{0.3, 1.0, 3.0, 10.0, 30.0, 100.0};  // m^2/s^3, IMM
+  std::vector<double> switch_probability{0.01, 0.03, 0.1};              // per tick, IMM
   // Not an axis: the accuracy reported ticks must have, which caps max_sigma_m (m; 2 cm, the
   // fused RMS the tracker is to deliver on the ticks it reports).
   double required_sigma_m = 0.02;
@@ -73,8 +84,10 @@ struct TuningGrid {
 
 struct TuningPoint {
   MotionModelKind motion_model = MotionModelKind::kConstantVelocity;
-  // accel_psd is 0 for constant acceleration, jerk_psd 0 for constant velocity.
+  // accel_psd is 0 for constant acceleration, jerk_psd 0 for constant velocity and the IMM,
+  // manoeuvre_psd and switch_probability 0 except for the IMM.
   double accel_psd = 0, jerk_psd = 0, measurement_scale = 0, theta = 0, alpha = 0, n_scale = 0;
+  double manoeuvre_psd = 0, switch_probability = 0;
   double rms = 0;  // m; +inf when no tick had an estimate and truth
   std::size_t ticks_estimated = 0;
 };

@@ -62,8 +62,9 @@ void threshold_hsv(const cv::Mat& bgr, const HsvRange& r, cv::Mat& hsv, cv::Mat&
 }
 
 void accepted_blobs(const BlobFilter& f, int n, const cv::Mat& labels, const cv::Mat& stats, const cv::Mat& centroids,
-                    cv::Point offset, std::vector<cv::Point>& points, std::vector<cv::Point>& hull,
+                    cv::Point offset, cv::Size image, std::vector<cv::Point>& points, std::vector<cv::Point>& hull,
                     std::vector<Blob>& out) {
+  const int m = f.border_margin;
   const std::size_t first = out.size();
   for (int l = 1; l < n; ++l) {
     const int* s = stats.ptr<int>(l);
@@ -73,10 +74,13 @@ void accepted_blobs(const BlobFilter& f, int n, const cv::Mat& labels, const cv:
     const double aspect = static_cast<double>(std::max(w, h)) / std::min(w, h);
     if (area < f.min_area || area > f.max_area || fill < f.min_fill || aspect > f.max_aspect) continue;
     const cv::Rect local(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], w, h);
+    const cv::Rect box = local + offset;
+    if (m > 0 && (box.x < m || box.y < m || box.x + box.width > image.width - m || box.y + box.height > image.height - m))
+      continue;  // cut by the image's edge
     Blob b;
     b.centroid = {centroids.at<double>(l, 0) + offset.x, centroids.at<double>(l, 1) + offset.y};
     b.area = area;
-    b.box = local + offset;
+    b.box = box;
     b.label = l;
     Eigen::Vector2d c;
     if (f.hull_centroid && hull_centroid(labels, l, local, points, hull, c))
@@ -91,14 +95,15 @@ BlobDetector::BlobDetector(const HsvRange& range, const BlobFilter& filter) : ra
   check_range(range);
   if (filter.kernel_size < 0 || filter.close_size < 0 || !(filter.min_area >= 0) ||
       !(filter.max_area >= filter.min_area) || !(filter.min_fill >= 0 && filter.min_fill <= 1) ||
-      !(filter.max_aspect >= 1))
+      !(filter.max_aspect >= 1) || filter.border_margin < 0)
     throw std::invalid_argument(
         "blob filter: kernel_size = " + std::to_string(filter.kernel_size) +
         ", close_size = " + std::to_string(filter.close_size) + ", min_area = " + std::to_string(filter.min_area) +
         ", max_area = " + std::to_string(filter.max_area) + ", min_fill = " + std::to_string(filter.min_fill) +
-        ", max_aspect = " + std::to_string(filter.max_aspect) +
+        ", max_aspect = " + std::to_string(filter.max_aspect) + ", border_margin = " +
+        std::to_string(filter.border_margin) +
         ". Violated constraint: kernel_size >= 0, close_size >= 0, 0 <= min_area <= max_area, 0 <= min_fill <= 1, "
-        "max_aspect >= 1");
+        "max_aspect >= 1, border_margin >= 0");
   if (filter.kernel_size > 1)
     kernel_ = cv::getStructuringElement(cv::MORPH_RECT, {filter.kernel_size, filter.kernel_size});
   if (filter.close_size > 1)
@@ -138,7 +143,7 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
     binary = &closed;
   }
   const int n = cv::connectedComponentsWithStats(*binary, labels, stats_, centroids_, 8, CV_32S, cv::CCL_BBDT);
-  accepted_blobs(filter_, n, labels, stats_, centroids_, window_.tl(), points_, hull_, blobs_);
+  accepted_blobs(filter_, n, labels, stats_, centroids_, window_.tl(), bgr.size(), points_, hull_, blobs_);
   return blobs_;
 }
 

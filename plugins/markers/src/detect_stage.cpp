@@ -19,6 +19,8 @@
 //                                   noise (depth holes get colour from depth.pipeline's
 //                                   colour_hole_fill); 0 or 1 = off
 //          hull_centroid true       centroid of the blob's convex hull (robust to rim holes)
+//          border_margin 2          blobs within 2 px of the image's edge are rejected (a marker
+//                                   cut by the edge has its centroid pulled inward); 0 = keep
 //          min_area 12, max_area 40000 px; min_fill 0.35; max_aspect 3   blob acceptance
 //          triangle [0.15, 0, -0.12, 0.12, -0.12, -0.12]   marker (x, y) on the robot, m, front first
 //          tolerance 0.05 m         per triangle side; max_candidates 10

@@ -11,6 +11,7 @@ rgbdflow_add_test(rgbdflow_filters_algo_test
 if(TARGET rgbdflow-filters)
   rgbdflow_add_test(rgbdflow_filters_stage_test
     SOURCES filter_stage_test.cpp tuning_stage_test.cpp track_filter_motion_test.cpp track_filter_share_test.cpp
+      track_filter_imm_test.cpp
     LIBS rgbdflow_core rgbdflow_filters_track)
   add_dependencies(rgbdflow_filters_stage_test rgbdflow-filters)
 endif()

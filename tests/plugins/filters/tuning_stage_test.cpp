@@ -210,11 +210,47 @@ TEST(CoastBounds, ConsistentCoastingKeepsTheWholeGapABiasedOneNone) {
   EXPECT_DOUBLE_EQ(b.max_coast_s, 30.5 / 30.0);
   EXPECT_GT(b.max_sigma_m, *std::max_element(st.sigmas[0].begin(), st.sigmas[0].end()));
   EXPECT_LE(b.max_sigma_m, *std::max_element(st.sigmas.back().begin(), st.sigmas.back().end()));
+  // The study tests the covariance the stages report: the same filter reporting a tenth of its
+  // covariance (sigma / 3.2) is beyond three sigma from the first coasting tick on.
+  TrackFilterConfig shrunk = c;
+  shrunk.covariance_scale = 0.1;
+  const CoastStudy small = study_coasting(shrunk, seq, 100, 10);
+  EXPECT_GT(small.beyond[0], small.ticks[0] / 20);
+  EXPECT_EQ(choose_coast_bounds(small).max_coast_ticks, 0);
   for (auto& s : seq) s.true_frame_truth += Eigen::Vector3d(0.05, 0, 0);
   const CoastStudy biased = study_coasting(c, seq, 100, 10);
   EXPECT_GT(biased.beyond[0], biased.ticks[0] / 2);
   EXPECT_EQ(choose_coast_bounds(biased).max_coast_ticks, 0);
   EXPECT_THROW(study_coasting(c, seq, 31, 10), std::invalid_argument);  // a period no longer than the gap
+}
+
+// The IMM's grid: quiet psd x manoeuvre psd (only above it) x switch x measurement scale, the
+// robust filter's own values taken from the base.
+TEST(Tuning, ImmGridPairsEveryQuietPsdWithTheManoeuvrePsdsAboveIt) {
+  const auto seq = cv_sequence(0.1, 0.01, 400, 4);
+  TuningGrid g;
+  g.accel_psd = {0.01, 0.1, 2.0};
+  g.manoeuvre_psd = {0.05, 1.0};
+  g.switch_probability = {0.02, 0.2};
+  g.measurement_scale = {1.0};
+  g.theta = {0.3, 0.5};  // not an IMM axis
+  TrackFilterConfig b = base(FilterKind::kRobustHinf);
+  b.motion_model = MotionModelKind::kImm;
+  b.rf.theta = 0.8;
+  const TuningResult r = tune_filter(b, seq, g);
+  // (0.01, 0.05), (0.01, 1), (0.1, 1); 2.0 has none above it; each with two switch values.
+  ASSERT_EQ(r.points.size(), 6u);
+  for (const TuningPoint& p : r.points) {
+    EXPECT_EQ(p.motion_model, MotionModelKind::kImm);
+    EXPECT_GT(p.manoeuvre_psd, p.accel_psd);
+    EXPECT_DOUBLE_EQ(p.theta, 0.8);
+    EXPECT_TRUE(std::isfinite(p.rms));
+  }
+  EXPECT_DOUBLE_EQ(r.points[1].switch_probability, 0.2);
+  EXPECT_EQ(r.best.motion_model, MotionModelKind::kImm);
+  EXPECT_DOUBLE_EQ(r.best.rf.theta, 0.8);
+  g.switch_probability.clear();
+  EXPECT_THROW(tune_filter(b, seq, g), std::invalid_argument);
 }
 
 TEST(Tuning, RejectsAnEmptyGridAxis) {

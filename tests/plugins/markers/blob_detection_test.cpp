@@ -107,5 +107,44 @@ TEST(BlobDetector, SearchWindowFindsOnlyInsideAndReportsFullImageCoordinates) {
   EXPECT_EQ(det.detect(img).size(), 2u);                // full frame again
 }
 
+// Discs cut by each of the image's four edges are rejected (their centroid is pulled inward: a
+// cut disc's visible part has its centroid on the image's side of the centre); a disc whose box
+// ends 3 px before the edge, and one cut only by the search window, are kept.
+TEST(BlobDetector, RejectsBlobsCutByTheImageEdge) {
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(0, 0, 0));
+  const cv::Scalar yellow(0, 255, 255);
+  cv::circle(img, {4, 120}, 10, yellow, cv::FILLED);    // cut by the left edge
+  cv::circle(img, {315, 60}, 10, yellow, cv::FILLED);   // right
+  cv::circle(img, {160, 3}, 10, yellow, cv::FILLED);    // top
+  cv::circle(img, {80, 236}, 10, yellow, cv::FILLED);   // bottom
+  cv::circle(img, {240, 226}, 10, yellow, cv::FILLED);  // box rows 217..235 after the opening: 4 px free
+  cv::circle(img, {160, 120}, 10, yellow, cv::FILLED);  // inside
+  BlobDetector det;
+  const auto& blobs = det.detect(img);
+  ASSERT_EQ(blobs.size(), 2u);
+  for (const Blob& b : blobs) {
+    EXPECT_GE(b.box.x, 2);
+    EXPECT_LE(b.box.y + b.box.height, 240 - 2);
+  }
+  // A window whose edge cuts the inner disc: it is cut by the window, not by the image.
+  EXPECT_EQ(det.detect(img, cv::Rect(100, 100, 65, 60)).size(), 1u);
+  // border_margin 0 keeps the cut ones, and the left one's centroid is inside of its centre.
+  BlobFilter keep;
+  keep.border_margin = 0;
+  BlobDetector all(yellow_range(), keep);
+  const auto& every = all.detect(img);
+  ASSERT_EQ(every.size(), 6u);
+  bool left_seen = false;
+  for (const Blob& b : every) {
+    if (b.box.x != 0 || b.centroid.y() < 110 || b.centroid.y() > 130) continue;
+    left_seen = true;
+    EXPECT_GT(b.centroid.x(), 4.0 + 1.0);
+  }
+  EXPECT_TRUE(left_seen);
+  BlobFilter bad;
+  bad.border_margin = -1;
+  EXPECT_THROW(BlobDetector(yellow_range(), bad), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace rgbdflow::markers

@@ -53,6 +53,16 @@ bool fully_visible(const sim::MultiKinectSimulator& s, const sim::GroundTruth& g
   return true;
 }
 
+// Marker m's whole disc (its major half-axis around the centre) at least `margin` px inside the
+// image of camera c: markers.detect rejects blobs within border_margin (2 px) of the edge.
+bool inside_image(const sim::MultiKinectSimulator& s, const sim::GroundTruth& gt, int c, int m, double radius,
+                  const Projected& px, double margin) {
+  const Intrinsics& k = s.cameras()[c].ir;
+  const double r_px = radius * k.fx / s.cameras()[c].sim.true_camera_to_world.inverse().apply(gt.markers[m]).z();
+  return px.pixel.x() - r_px >= margin && px.pixel.y() - r_px >= margin &&
+         px.pixel.x() + r_px <= k.width - 1 - margin && px.pixel.y() + r_px <= k.height - 1 - margin;
+}
+
 Projected project(const CameraSpec& cam, const Eigen::Vector3d& world, double radius) {
   const RigidTransform w2c = cam.sim.true_camera_to_world.inverse();
   const Eigen::Vector3d p = w2c.apply(world);
@@ -100,8 +110,12 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
         if (pose->valid) ++false_reports;
         continue;
       }
-      if (visible < 3 || smallest < 10.0) continue;
-      // The detection criterion: all three centres visible at 10 px or more.
+      bool inside = true;
+      for (int m = 0; m < 3; ++m) inside = inside && inside_image(simulator, gt, c, m, radius, truth_px[m], 3.0);
+      if (visible < 3 || smallest < 10.0 || !inside) continue;
+      // The detection criterion: all three centres visible at 10 px or more, no disc cut by the
+      // image's edge (within 3 px of it: a disc cut there is rejected by design, and its
+      // rasterised rim may reach a pixel further).
       ++seen_all[light ? 0 : 1];
       if (pose->valid) ++detected_seen[light ? 0 : 1];
       bool full = true;

@@ -30,6 +30,8 @@ class KalmanFilter {
   // definite. Throws std::invalid_argument when y has the wrong size.
   bool update(const Eigen::VectorXd& y);
   void reset();
+  // Replaces x and P (an interacting multiple model's mixing); sizes must match (checked).
+  void set_state(const Eigen::VectorXd& x, const Eigen::MatrixXd& P);
 
   const Eigen::VectorXd& state() const { return x_; }
   const Eigen::MatrixXd& covariance() const { return P_; }

@@ -37,9 +37,12 @@
 
 namespace rgbdflow::filters {
 
-enum class MotionModelKind { kConstantVelocity, kConstantAcceleration };
+// kImm is not a model of its own: TrackFilter's interacting multiple model of two constant-velocity
+// modes (a quiet one and a manoeuvre one, track_filter.hpp); make_motion_model rejects it.
+enum class MotionModelKind { kConstantVelocity, kConstantAcceleration, kImm };
 
-// The state size of a model: 6 (constant velocity) or 9 (constant acceleration).
+// The state size of a model: 6 (constant velocity, and each mode of kImm) or 9 (constant
+// acceleration).
 int motion_state_size(MotionModelKind kind);
 
 struct MotionModel {
@@ -60,6 +63,7 @@ MotionModel make_constant_velocity_model(double dt, double accel_psd, double mea
 MotionModel make_constant_acceleration_model(double dt, double jerk_psd, double measurement_sigma);
 
 // The model of a kind: psd is accel_psd (constant velocity) or jerk_psd (constant acceleration).
+// Throws std::invalid_argument for kImm (its modes are constant-velocity models).
 MotionModel make_motion_model(MotionModelKind kind, double dt, double psd, double measurement_sigma);
 
 // Robust filter tuning for a model of n states: M1 = m1 In, M2 = m2 H, N = n In, L = l H,

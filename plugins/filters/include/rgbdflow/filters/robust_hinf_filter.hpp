@@ -131,6 +131,9 @@ class RobustHinfFilter {
   const RobustHinfStatus& predict_only();
   // Back to x0, S1, S2 and an empty report.
   void reset();
+  // Replaces the estimate and P (an interacting multiple model's mixing); Pt and the report are
+  // kept. Sizes must match (checked); P is taken as it is (the next step checks P > 0).
+  void set_state(const Eigen::VectorXd& x, const Eigen::MatrixXd& P);
 
   const Eigen::VectorXd& state() const { return x_; }
   const Eigen::MatrixXd& gain() const { return G_; }  // G of the last step (n x m)

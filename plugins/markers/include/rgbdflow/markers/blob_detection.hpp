@@ -6,7 +6,8 @@
 // closing (filling small holes), 8-connected
 // components with their moments: area m00, centroid (m10/m00, m01/m00) (eq. 15, on the binary
 // mask), bounding box. Blobs are accepted by area and shape (fill ratio of the box, aspect
-// ratio of the box), which rejects thin lines and ragged regions of similar colour.
+// ratio of the box), which rejects thin lines and ragged regions of similar colour, and away from
+// the image's edge (a blob cut by it is part of a marker).
 #pragma once
 
 #include <Eigen/Core>
@@ -54,6 +55,12 @@ struct BlobFilter {
   // the centroid of an intact blob barely changes (the hull through pixel centres is half a
   // pixel smaller all round, symmetrically). On by default (markers.detect's default).
   bool hull_centroid = true;
+  // Blobs whose bounding box comes within this many pixels of the image's edge are rejected: a
+  // marker cut by the edge keeps only part of its disc, so its centroid (and the median depth on
+  // its ray) moves inward. Measured on the flying path: a marker leaving the view at u = 603-625
+  // of 640 gave a 3D point 5-20 mm off, with nothing in the blob to tell. 0 keeps them. 2 by
+  // default (markers.detect's default): the outermost pixel and the one the opening may clear.
+  int border_margin = 2;
 };
 
 struct Blob {
@@ -72,11 +79,12 @@ bool hull_centroid(const cv::Mat& labels, int label, const cv::Rect& box, std::v
 
 // The blobs of one labelling that pass the filter, appended to `out` largest first: `n`, `labels`,
 // `stats` and `centroids` are cv::connectedComponentsWithStats' outputs over a window whose
-// top-left corner in the image is `offset`; centroids (the hull's with filter.hull_centroid) and
-// boxes are in image pixels, labels those of `labels`. points and hull are scratch. One copy for
-// every detector (BlobDetector, the GPU mask detector, the OpenCV baseline).
+// top-left corner in the image is `offset`, in an image of size `image` (for border_margin);
+// centroids (the hull's with filter.hull_centroid) and boxes are in image pixels, labels those of
+// `labels`. points and hull are scratch. One copy for every detector (BlobDetector, the GPU mask
+// detector, the OpenCV baseline).
 void accepted_blobs(const BlobFilter& filter, int n, const cv::Mat& labels, const cv::Mat& stats,
-                    const cv::Mat& centroids, cv::Point offset, std::vector<cv::Point>& points,
+                    const cv::Mat& centroids, cv::Point offset, cv::Size image, std::vector<cv::Point>& points,
                     std::vector<cv::Point>& hull, std::vector<Blob>& out);
 
 // Owns the buffers of the segmentation, allocated for one image size and reused.

@@ -65,6 +65,9 @@ void declare_detector_params(StageSpec<O>& s) {
       .describe("closing kernel after the opening, px (fills pinholes of colour noise; 0 or 1 = off)");
   s.param("hull_centroid", &D::filter, &BlobFilter::hull_centroid)
       .describe("centroid of the blob's convex hull (robust to holes bitten into its rim)");
+  s.param("border_margin", &D::filter, &BlobFilter::border_margin)
+      .minimum(0)
+      .describe("blobs within this many px of the image's edge are rejected (cut markers); 0 = keep them");
   s.param("min_area", &D::filter, &BlobFilter::min_area).minimum(0).describe("smallest blob area, px");
   s.param("max_area", &D::filter, &BlobFilter::max_area).minimum(0).describe("largest blob area, px");
   s.param("min_fill", &D::filter, &BlobFilter::min_fill)
