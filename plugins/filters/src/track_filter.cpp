@@ -12,6 +12,8 @@ namespace rgbdflow::filters {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+// The incidence factor's cosine floor (84 degrees): a disc seen edge-on has no blob anyway.
+constexpr double kMinIncidenceCos = 0.1;
 
 [[noreturn]] void bad(const std::string& what) { throw std::invalid_argument("track filter: " + what); }
 
@@ -31,6 +33,8 @@ TrackFilter::TrackFilter(const TrackFilterConfig& config) : c_(config), y_(3) {
   if (!(c_.gate >= 0)) bad("gate must be >= 0");
   if (!(c_.noise_update_ratio == 0 || c_.noise_update_ratio > 1)) bad("noise_update_ratio must be 0 or > 1");
   if (!(c_.init_acceleration_sigma > 0)) bad("init_acceleration_sigma must be > 0");
+  if (!(c_.incidence_exponent >= 0) || !std::isfinite(c_.incidence_exponent)) bad("incidence_exponent must be >= 0");
+  if (!c_.up.allFinite()) bad("up must be finite");
   imm_ = c_.motion_model == MotionModelKind::kImm && c_.kind != FilterKind::kNone;
   if (imm_) {
     if (!(c_.manoeuvre_psd >= 0)) bad("manoeuvre_psd must be >= 0");
@@ -77,6 +81,17 @@ TrackFilter::TrackFilter(const TrackFilterConfig& config) : c_(config), y_(3) {
 
 TrackFilter::~TrackFilter() = default;
 
+double TrackFilter::axial_sigma(const Eigen::Vector3d& p) const {
+  const double z = std::abs(p.z());
+  double s = c_.measurement_scale * c_.axial_coefficient * z * z;
+  if (c_.incidence_exponent > 0 && c_.up.squaredNorm() > 0) {
+    const double norm = p.norm();
+    const double cos_i = norm > 0 ? std::abs(p.dot(c_.up)) / (norm * c_.up.norm()) : 1.0;
+    s *= std::pow(std::max(cos_i, kMinIncidenceCos), -c_.incidence_exponent);
+  }
+  return s;
+}
+
 Eigen::Matrix3d TrackFilter::measurement_noise(const Eigen::Vector3d& p) const {
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   if (c_.noise == NoiseModel::kFixed) {
@@ -84,7 +99,7 @@ Eigen::Matrix3d TrackFilter::measurement_noise(const Eigen::Vector3d& p) const {
     return s * s * I;
   }
   const double z = std::max(std::abs(p.z()), 1e-3);
-  const double sa = std::max(c_.sigma_floor, c_.measurement_scale * c_.axial_coefficient * z * z);
+  const double sa = std::max(c_.sigma_floor, axial_sigma(Eigen::Vector3d(p.x(), p.y(), z)));
   const double sl = std::max(c_.sigma_floor, c_.measurement_scale * z * c_.lateral_px / c_.focal_px);
   const double norm = p.norm();
   const Eigen::Vector3d u = norm > 0 ? Eigen::Vector3d(p / norm) : Eigen::Vector3d::UnitZ();
@@ -95,8 +110,7 @@ void TrackFilter::build(Mode& m, const Eigen::VectorXd& x, const Eigen::MatrixXd
                         const Eigen::Vector3d& p) {
   R_ = measurement_noise(p);
   // The axial sigma in use decides when the depth model asks for a rebuild.
-  const double z = std::abs(p.z());
-  sigma_in_use_ = c_.measurement_scale * c_.axial_coefficient * z * z;
+  sigma_in_use_ = axial_sigma(p);
   m.model.R = R_;
   if (c_.kind == FilterKind::kKalman) {
     KalmanParams kp = make_kalman_params(m.model, 1.0, x);
@@ -346,8 +360,7 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
       }
     }
     if (c_.noise == NoiseModel::kDepth && c_.noise_update_ratio > 0) {
-      const double z = std::abs(p.z());
-      const double s = c_.measurement_scale * c_.axial_coefficient * z * z;
+      const double s = axial_sigma(p);
       const double s0 = std::max(sigma_in_use_, 1e-12), s1 = std::max(s, 1e-12);
       const double r = s1 > s0 ? s1 / s0 : s0 / s1;
       if (r > c_.noise_update_ratio) {

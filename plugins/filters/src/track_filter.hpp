@@ -35,8 +35,16 @@
 //
 // Measurement noise R (3 x 3, camera frame), for a measured point p at depth z = p.z:
 //   depth model (noise = kDepth):
-//     sigma_axial   = max(floor, scale * 1.425e-3 z^2)        (Khoshelham & Elberink 2012, along
-//                                                            the viewing ray u = p / |p|)
+//     sigma_axial   = max(floor, scale * 1.425e-3 z^2 * |u . up|^-k)
+//                                                           (Khoshelham & Elberink 2012, along
+//                                                            the viewing ray u = p / |p|; the
+//                                                            last factor, k = incidence_exponent,
+//                                                            for the markers, discs lying flat
+//                                                            on the robot, seen at an incidence
+//                                                            angle i from their normal, the
+//                                                            vertical `up` in the camera frame:
+//                                                            cos i = |u . up|, floored at 0.1;
+//                                                            k = 0 or up = 0: no factor)
 //     sigma_lateral = max(floor, scale * z * lateral_px / fx) (lateral shift of the pattern and of
 //                                                            the blob centroids, across the ray)
 //     R = sigma_lateral^2 I + (sigma_axial^2 - sigma_lateral^2) u u^T
@@ -120,6 +128,10 @@ struct TrackFilterConfig {
   double lateral_px = 0.5;               // px
   double focal_px = 580.0;               // px (the camera's IR fx)
   double sigma_floor = 0.002;            // m
+  // The world's vertical in the camera frame (the markers' normal; zero = unknown) and the
+  // exponent of the axial sigma's incidence factor (0 = none; chosen by the tuning procedure).
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  double incidence_exponent = 0.0;
   double noise_update_ratio = 1.5;       // rebuild threshold on sigma_axial; 0 = never
   double init_position_sigma = 0.05;     // m
   double init_velocity_sigma = 0.5;      // m/s
@@ -157,6 +169,11 @@ class TrackFilter {
 
   // The measurement covariance the model gives for a point (see the header comment).
   Eigen::Matrix3d measurement_noise(const Eigen::Vector3d& p) const;
+  // The depth model's axial sigma at p before the floor: scale * c z^2 * the incidence factor.
+  double axial_sigma(const Eigen::Vector3d& p) const;
+  // Replaces the configuration's `up` (the tuning procedure chains several cameras' sequences
+  // through one filter and sets each sample's camera's vertical; the stages set it once).
+  void set_up(const Eigen::Vector3d& up) { c_.up = up; }
 
   const TrackOutput& output() const { return out_; }
   int state_size() const { return n_; }  // of the motion model (of each IMM mode): 6 or 9

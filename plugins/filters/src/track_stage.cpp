@@ -30,6 +30,11 @@ void TrackStage::declare(StageSpec<TrackStageOptions>& s) {
       .exclusive_minimum(0)
       .describe("reported covariance = this x the filter's P (tuned for a consistent NEES; the track is unchanged)");
   s.param("sigma_floor", &O::sigma_floor).minimum(0).describe("lower bound of every sigma, m");
+  s.param("incidence_exponent", &O::incidence_exponent)
+      .minimum(0)
+      .describe(
+          "depth model: the axial sigma grows as cos(i)^-k with the angle i between the viewing ray and the world's "
+          "vertical, the markers' normal (0 = off; tuned)");
   s.param("init_velocity_sigma", &O::init_velocity_sigma)
       .exclusive_minimum(0)
       .describe("initial velocity sigma, m/s (filters.none: P's velocity block)");
@@ -85,6 +90,8 @@ void TrackStage::configure(const TrackStageOptions& options, const StageContext&
   c.kind = kind_;
   c.dt = 1.0 / options.fps;
   if (ctx.camera >= 0 && ctx.camera_spec().ir.fx > 0) c.focal_px = ctx.camera_spec().ir.fx;
+  // The world's vertical in this camera's frame, from the rig's calibrated pose.
+  if (ctx.camera >= 0) c.up = ctx.camera_spec().camera_to_world.R.transpose() * Eigen::Vector3d::UnitZ();
   filter_ = std::make_unique<TrackFilter>(c);
   K_ = ctx.camera >= 0 ? ctx.camera_spec().correction.residual_covariance : Eigen::Matrix3d::Zero();
 }

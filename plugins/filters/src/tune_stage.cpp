@@ -1,9 +1,11 @@
 // filters.tune: the one tuning procedure for the tracking filters (tuning.hpp), run on a graph's
-// measurements: at finish, grid-searches the Kalman filter and the robust Kalman/H-infinity filter,
-// each on the constant-velocity and on the constant-acceleration motion model, on the same
-// sequences and writes the best parameters of each of the four.
+// measurements: at finish, fits the measurement model's incidence exponent, then grid-searches
+// the Kalman filter and the robust Kalman/H-infinity filter, each on the constant-velocity and
+// the constant-acceleration motion model and the interacting multiple model, on the same
+// sequences and writes the best parameters of each of the six.
 // Inputs:  poses  PoseMeasurement per camera (camera frame, with ground truth)
-// Outputs: none; OUT/tuning.json ("kf", "rf": constant velocity; "kf_ca", "rf_ca": constant
+// Outputs: none; OUT/tuning.json (the measurement model's incidence_exponent, fitted first;
+//          "kf", "rf": constant velocity; "kf_ca", "rf_ca": constant
 //          acceleration; "kf_imm", "rf_imm": the interacting multiple model, whose modes are the
 //          tuned constant-velocity filter's; each with its covariance_scale and the fusion's
 //          coasting bounds max_coast_s and max_sigma_m, tuning.hpp) and OUT/tuning.md (OUT: the
@@ -85,6 +87,7 @@ class TuneStage final : public StageOf<TuningGrid> {
         s.truth = rig_->cameras[c].camera_to_world.inverse().apply(pose->truth->position);
         s.true_frame_truth = rig_->cameras[c].sim.true_camera_to_world.inverse().apply(pose->truth->position);
       }
+      s.up = rig_->cameras[c].camera_to_world.R.transpose() * Eigen::Vector3d::UnitZ();
       sequences_[c].push_back(s);
     }
   }
@@ -103,9 +106,25 @@ class TuneStage final : public StageOf<TuningGrid> {
       return;
     }
     base.focal_px = rig_->cameras.front().ir.fx;
+    // The measurement model's incidence exponent from the raw measurements, for every filter.
+    const IncidenceFit incidence = fit_incidence_exponent(all);
+    base.incidence_exponent = incidence.exponent;
+    spdlog::warn(
+        "filters.tune: incidence_exponent {:.3g} from {} measured ticks at {:.1f}-{:.1f} degrees (depth exponent of "
+        "the same fit {:.3g}; the model keeps 2)",
+        incidence.exponent, incidence.ticks, incidence.min_deg, incidence.max_deg, incidence.depth_exponent);
     nlohmann::json j = {{"procedure", "grid search of position RMS over ticks with an estimate and truth (tuning.hpp)"},
-                        {"ticks", all.size()}};
+                        {"ticks", all.size()},
+                        {"incidence_exponent", incidence.exponent},
+                        {"incidence_fit",
+                         {{"ticks", incidence.ticks},
+                          {"min_deg", incidence.min_deg},
+                          {"max_deg", incidence.max_deg},
+                          {"depth_exponent", incidence.depth_exponent}}}};
     std::string md =
+        fmt::format("Measurement model: incidence_exponent {:.3g} (fitted to {} raw measurements at {:.1f}-{:.1f} "
+                    "degrees of incidence; every filter below uses it).\n\n",
+                    incidence.exponent, incidence.ticks, incidence.min_deg, incidence.max_deg) +
         "| filter | motion_model | accel_psd | jerk_psd | manoeuvre_psd | switch_probability | measurement_scale | "
         "theta | alpha | n_scale | RMS (m) | ticks | covariance_scale | max_coast_s | max_sigma_m | coasting ticks "
         "beyond 3 sigma |\n"

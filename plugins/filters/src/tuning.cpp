@@ -13,11 +13,59 @@
 
 namespace rgbdflow::filters {
 
+IncidenceFit fit_incidence_exponent(std::span<const TuningSample> samples) {
+  IncidenceFit fit;
+  std::vector<Eigen::Vector3d> x;  // regressors [1, log z, log(1 / cos i)]
+  std::vector<double> e2;          // squared axial errors
+  double lo = 90, hi = 0;
+  for (const TuningSample& s : samples) {
+    if (!s.measured || !s.has_truth || !(s.up.squaredNorm() > 0) || !(s.measurement.z() > 0)) continue;
+    const Eigen::Vector3d u = s.measurement.normalized();
+    const double cos_i = std::abs(u.dot(s.up.normalized()));
+    if (!(cos_i > 0.1)) continue;
+    const double ea = (s.measurement - s.true_frame_truth).dot(u);
+    x.emplace_back(1.0, std::log(s.measurement.z()), -std::log(cos_i));
+    e2.push_back(ea * ea + 1e-8);
+    const double deg = std::acos(std::min(cos_i, 1.0)) * 180.0 / std::acos(-1.0);
+    lo = std::min(lo, deg);
+    hi = std::max(hi, deg);
+  }
+  fit.ticks = x.size();
+  if (fit.ticks < 30) return fit;
+  Eigen::Matrix3d XtX = Eigen::Matrix3d::Zero();
+  for (const auto& xi : x) XtX.noalias() += xi * xi.transpose();
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(XtX);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().cwiseAbs().minCoeff() > 1e-9 * XtX.trace())) return fit;
+  // Start: least squares on log e^2; then the maximum likelihood of e ~ N(0, exp(x . c)) by
+  // Fisher scoring (a gamma GLM with log link on e^2: working response x . c + e^2 / mu - 1).
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < x.size(); ++i) rhs += x[i] * std::log(e2[i]);
+  Eigen::Vector3d c = ldlt.solve(rhs);
+  for (int it = 0; it < 50 && c.allFinite(); ++it) {
+    rhs.setZero();
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const double eta = x[i].dot(c);
+      rhs += x[i] * (eta + e2[i] * std::exp(-eta) - 1.0);
+    }
+    const Eigen::Vector3d next = ldlt.solve(rhs);
+    const bool done = (next - c).cwiseAbs().maxCoeff() < 1e-10;
+    c = next;
+    if (done) break;
+  }
+  if (!c.allFinite()) return fit;
+  fit.exponent = std::clamp(0.5 * c(2), 0.0, 3.0);
+  fit.depth_exponent = 0.5 * c(1);
+  fit.min_deg = lo;
+  fit.max_deg = hi;
+  return fit;
+}
+
 TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const TuningSample> samples) {
   TrackFilter f(config);
   double sum = 0;
   TuningPoint p;
   for (const TuningSample& s : samples) {
+    f.set_up(s.up);
     const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
     if (o.valid && s.has_truth) {
       sum += (o.x.head<3>() - s.truth).squaredNorm();
@@ -49,6 +97,7 @@ double consistent_covariance_scale(const TrackFilterConfig& config, std::span<co
   std::vector<Eigen::Matrix3d> parts, spreads;
   bool spread = false;
   for (const TuningSample& s : samples) {
+    f.set_up(s.up);
     const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
     if (!o.valid || !s.has_truth) continue;
     const Eigen::Matrix3d D = o.P_spread.topLeftCorner<3, 3>();
@@ -107,6 +156,7 @@ CoastStudy study_coasting(const TrackFilterConfig& config, std::span<const Tunin
       const TuningSample& s = samples[k];
       const bool occluded = (k + phase) % static_cast<std::size_t>(period) >= static_cast<std::size_t>(period - gap);
       const bool measured = s.measured && !occluded;
+      f.set_up(s.up);
       const TrackOutput& out = f.step(measured ? &s.measurement : nullptr);
       since = measured ? 0 : since + 1;
       if (!out.valid || out.measured || !s.has_truth || since < 1 || since > max_d) continue;

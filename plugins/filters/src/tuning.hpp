@@ -1,5 +1,7 @@
 // tuning.hpp: the one tuning procedure for the tracking filters (the same for RF and KF).
 //
+// First, the measurement model's incidence exponent is fitted to the raw measurements
+// (fit_incidence_exponent below) and used by every filter of the grid.
 // Procedure: run the track filter (track_filter.hpp, i.e. exactly what the filter stages run)
 // over one recorded sequence of measurements (with gaps) and ground-truth positions in the same
 // (camera) frame, for every point of a grid, and keep the point with the smallest position RMS
@@ -65,6 +67,7 @@ struct TuningSample {
   bool has_truth = false;
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();             // moved into the camera frame with the rig
   Eigen::Vector3d true_frame_truth = Eigen::Vector3d::Zero();  // with the camera's true pose
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();  // the world's vertical in this camera's frame
 };
 
 // The grid axes; the defaults are the filters.tune stage's.
@@ -97,6 +100,23 @@ struct TuningResult {
   TuningPoint best_point;
   std::vector<TuningPoint> points;  // every grid point, in grid order
 };
+
+// The depth model's incidence exponent k (track_filter.hpp) from the raw measurements, before any
+// filter: per measured tick with truth and a known `up`, the error along the ray
+// e_a = (y - truth) . u (u = y / |y|, the truth in the camera's true frame), and the variance
+// model e_a ~ N(0, exp(a + b log z + g log(1 / cos i))), cos i = |u . up|, fitted by maximum
+// likelihood (Fisher scoring of the gamma GLM with log link on e_a^2 + (0.1 mm)^2, from the least
+// squares fit of log e_a^2); k = g / 2 (the exponent of the sigma), clamped to [0, 3]. The depth
+// enters the fit so that the incidence, which grows with the distance on a ground path, is not
+// given the depth's share (the model's own z^2 stays as it is). 0 when fewer than 30 ticks
+// qualify or the design is singular.
+struct IncidenceFit {
+  double exponent = 0.0;          // k
+  double depth_exponent = 0.0;    // b / 2, for the report (the model keeps 2)
+  std::size_t ticks = 0;
+  double min_deg = 0, max_deg = 0;  // the incidence range seen
+};
+IncidenceFit fit_incidence_exponent(std::span<const TuningSample> samples);
 
 // Position RMS of one configuration over a sequence (definition above).
 TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const TuningSample> samples);

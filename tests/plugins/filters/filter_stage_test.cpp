@@ -79,6 +79,28 @@ TEST(FilterNoneStage, DepthModelAlongAnOffAxisRay) {
   EXPECT_NEAR(Eigen::Vector3d::UnitY().dot(P * Eigen::Vector3d::UnitY()), sl * sl, 1e-12);
 }
 
+// The incidence factor (track_filter.hpp): a camera looking level (its y axis the world's down),
+// so the world's vertical in the camera frame is (0, -1, 0). A point 30 degrees above the optical
+// axis is seen at cos i = 0.5: sigma_axial = 1.425e-3 z^2 / 0.5^k; one on the axis at cos i = 0,
+// floored at 0.1. k = 0 leaves the depth model as it was.
+TEST(FilterNoneStage, AxialSigmaGrowsWithTheMarkersIncidence) {
+  const auto level = make_rig(R"({"name": "t", "cameras": [{"id": "k0", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240},
+      "camera_to_world": {"R": [[1,0,0],[0,0,1],[0,-1,0]], "T": [0,0,1]}}]})");
+  for (double k : {0.0, 1.0, 2.0}) {
+    StageRunner r(plugin_registry(kLib), "filters.none", {{"sigma_floor", 0.0}, {"incidence_exponent", k}}, level, 0);
+    const double z = 1.5 * std::sqrt(3.0);  // the point at 3 m, 30 degrees above the axis
+    const Eigen::Vector3d p(0, -1.5, z);
+    auto e = run1(r, 0, &p);
+    const Eigen::Vector3d u = p.normalized();
+    const double sa = 1.425e-3 * z * z * std::pow(0.5, -k);
+    EXPECT_NEAR(u.dot(e->P.topLeftCorner<3, 3>() * u), sa * sa, 1e-12 * (1 + sa * sa)) << k;
+    const Eigen::Vector3d q(0, 0, 3);
+    auto f = run1(r, 1, &q);
+    const double sq = 1.425e-3 * 9 * std::pow(0.1, -k);
+    EXPECT_NEAR(f->P(2, 2), sq * sq, 1e-12 * (1 + sq * sq)) << k;
+  }
+}
+
 // A KF written directly from the textbook equations (not the library's Joseph form).
 struct ReferenceKf {
   Eigen::Matrix<double, 6, 6> F, Q, P;

@@ -253,6 +253,38 @@ TEST(Tuning, ImmGridPairsEveryQuietPsdWithTheManoeuvrePsdsAboveIt) {
   EXPECT_THROW(tune_filter(b, seq, g), std::invalid_argument);
 }
 
+// The incidence exponent from raw measurements whose axial error is drawn with
+// sigma = 1.425e-3 z^2 cos(i)^-1.2, where the incidence grows with the depth as on a ground path
+// (correlation about 0.9): the fit separates the two and finds 1.2 and the depth's 2.
+TEST(Tuning, IncidenceFitRecoversTheExponentOfAKnownNoiseModel) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> depth(2.0, 4.5);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::vector<TuningSample> seq;
+  for (int k = 0; k < 6000; ++k) {
+    const double z = depth(rng);
+    const double cos_i = std::clamp(0.95 - 0.16 * (z - 2.0) + 0.05 * unit(rng), 0.3, 0.99);
+    const Eigen::Vector3d u(0.0, -cos_i, std::sqrt(1 - cos_i * cos_i));  // up = (0, -1, 0)
+    TuningSample s;
+    s.measured = s.has_truth = true;
+    s.up = Eigen::Vector3d(0, -1, 0);
+    s.true_frame_truth = s.truth = u * (z / u.z());
+    s.measurement = s.true_frame_truth + 1.425e-3 * z * z * std::pow(cos_i, -1.2) * unit(rng) * u;
+    seq.push_back(s);
+  }
+  const IncidenceFit fit = fit_incidence_exponent(seq);
+  EXPECT_EQ(fit.ticks, 6000u);
+  // The maximum-likelihood fit's standard error here is about 0.05 for either exponent.
+  EXPECT_NEAR(fit.exponent, 1.2, 0.15);
+  EXPECT_NEAR(fit.depth_exponent, 2.0, 0.15);
+  EXPECT_GT(fit.max_deg, 60.0);
+  EXPECT_LT(fit.min_deg, 20.0);
+  // Without the vertical, or with too few ticks, no factor.
+  for (auto& s : seq) s.up.setZero();
+  EXPECT_EQ(fit_incidence_exponent(seq).exponent, 0.0);
+  EXPECT_EQ(fit_incidence_exponent(std::span<const TuningSample>(seq).first(10)).exponent, 0.0);
+}
+
 TEST(Tuning, RejectsAnEmptyGridAxis) {
   const auto seq = cv_sequence(0.1, 0.01, 10, 1);
   TuningGrid g;
