@@ -67,7 +67,9 @@ struct TuningSample {
   bool has_truth = false;
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();             // moved into the camera frame with the rig
   Eigen::Vector3d true_frame_truth = Eigen::Vector3d::Zero();  // with the camera's true pose
-  Eigen::Vector3d up = Eigen::Vector3d::Zero();  // the world's vertical in this camera's frame
+  // The world's vertical in this camera's frame (zero: unknown). The procedure's filter takes it
+  // on every tick (TrackFilter::set_up), so each camera's ticks use that camera's vertical.
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
 };
 
 // The grid axes; the defaults are the filters.tune stage's.
