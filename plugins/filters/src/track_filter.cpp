@@ -186,6 +186,16 @@ double TrackFilter::position_share(const Eigen::MatrixXd& Pm, const Eigen::Matri
   return std::clamp(Pm.topLeftCorner<3, 3>().trace() / e, 0.0, 1.0);
 }
 
+void TrackFilter::mixture(const Eigen::Vector2d& w, const Eigen::VectorXd& x0, const Eigen::VectorXd& x1,
+                          Eigen::VectorXd& mean, Eigen::MatrixXd& spread) {
+  mean.noalias() = w(0) * x0;
+  mean.noalias() += w(1) * x1;
+  d_ = x0 - mean;
+  spread.noalias() = (w(0) * d_) * d_.transpose();
+  d_ = x1 - mean;
+  spread.noalias() += (w(1) * d_) * d_.transpose();
+}
+
 void TrackFilter::prior() {
   if (!imm_) {
     xs_ = state(modes_[0]);
@@ -193,42 +203,28 @@ void TrackFilter::prior() {
     return;
   }
   // The predicted mixture: sum_j c_j (x_j, P_j + spread), with c_ of this tick's mixing.
-  xs_.setZero();
-  for (std::size_t j = 0; j < modes_.size(); ++j) xs_.noalias() += c_mix_(static_cast<int>(j)) * state(modes_[j]);
-  Ps_.setZero();
-  for (std::size_t j = 0; j < modes_.size(); ++j) {
-    const double w = c_mix_(static_cast<int>(j));
-    d_ = state(modes_[j]) - xs_;
-    Ps_.noalias() += w * covariance(modes_[j]);
-    Ps_.noalias() += (w * d_) * d_.transpose();
-  }
+  mixture(c_mix_, state(modes_[0]), state(modes_[1]), xs_, Ps_);
+  Ps_.noalias() += c_mix_(0) * covariance(modes_[0]);
+  Ps_.noalias() += c_mix_(1) * covariance(modes_[1]);
 }
 
 void TrackFilter::mix() {
-  const int k = static_cast<int>(modes_.size());
-  for (int j = 0; j < k; ++j) {
-    c_mix_(j) = 0.0;
-    for (int i = 0; i < k; ++i) c_mix_(j) += Pi_(i, j) * mu_(i);
-  }
+  c_mix_ = Pi_.transpose() * mu_;  // c_j = sum_i Pi_ij mu_i
   // Mode j's start (into its workspace first: every mode mixes the others' old states).
-  for (int j = 0; j < k; ++j) {
+  const Mode& m0 = modes_[0];
+  const Mode& m1 = modes_[1];
+  for (int j = 0; j < 2; ++j) {
     Mode& mj = modes_[static_cast<std::size_t>(j)];
-    mj.x.setZero();
-    for (int i = 0; i < k; ++i) mj.x.noalias() += (Pi_(i, j) * mu_(i) / c_mix_(j)) * state(modes_[static_cast<std::size_t>(i)]);
-    mj.P.setZero();
-    mj.Peo.setZero();
-    mj.Pmo.setZero();
-    for (int i = 0; i < k; ++i) {
-      const Mode& mi = modes_[static_cast<std::size_t>(i)];
-      const double w = Pi_(i, j) * mu_(i) / c_mix_(j);
-      d_ = state(mi) - mj.x;
-      W_.noalias() = (w * d_) * d_.transpose();
-      mj.P.noalias() += w * covariance(mi);
-      mj.P += W_;
-      mj.Peo.noalias() += w * mi.Pe;
-      mj.Peo += W_;
-      mj.Pmo.noalias() += w * mi.Pm;
-    }
+    const Eigen::Vector2d w(Pi_(0, j) * mu_(0) / c_mix_(j), Pi_(1, j) * mu_(1) / c_mix_(j));  // w_ij
+    mixture(w, state(m0), state(m1), mj.x, W_);
+    mj.P.noalias() = w(0) * covariance(m0);
+    mj.P.noalias() += w(1) * covariance(m1);
+    mj.P += W_;
+    mj.Peo.noalias() = w(0) * m0.Pe;
+    mj.Peo.noalias() += w(1) * m1.Pe;
+    mj.Peo += W_;
+    mj.Pmo.noalias() = w(0) * m0.Pm;
+    mj.Pmo.noalias() += w(1) * m1.Pm;
   }
   for (Mode& m : modes_) {
     if (m.kf) {
@@ -287,21 +283,15 @@ void TrackFilter::emit_current() {
     out_.measurement_share = position_share(m.Pmo, m.Peo);
     return;
   }
-  xs_.setZero();
-  for (std::size_t j = 0; j < modes_.size(); ++j) xs_.noalias() += mu_(static_cast<int>(j)) * modes_[j].x;
-  Ps_.setZero();
-  D_.setZero();
-  Pm_sum_.setZero();
-  Pe_sum_.setZero();
-  for (std::size_t j = 0; j < modes_.size(); ++j) {
-    const Mode& m = modes_[j];
-    const double w = mu_(static_cast<int>(j));
-    d_ = m.x - xs_;
-    D_.noalias() += (w * d_) * d_.transpose();
-    Ps_.noalias() += w * m.P;
-    Pm_sum_.noalias() += w * m.Pmo;
-    Pe_sum_.noalias() += w * m.Peo;
-  }
+  const Mode& m0 = modes_[0];
+  const Mode& m1 = modes_[1];
+  mixture(mu_, m0.x, m1.x, xs_, D_);
+  Ps_.noalias() = mu_(0) * m0.P;
+  Ps_.noalias() += mu_(1) * m1.P;
+  Pm_sum_.noalias() = mu_(0) * m0.Pmo;
+  Pm_sum_.noalias() += mu_(1) * m1.Pmo;
+  Pe_sum_.noalias() = mu_(0) * m0.Peo;
+  Pe_sum_.noalias() += mu_(1) * m1.Peo;
   Pe_sum_ += D_;
   out_.x = xs_.head<6>();
   out_.P_spread = D_.topLeftCorner<6, 6>();
@@ -395,11 +385,11 @@ const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
     }
     if (imm_) {
       // mu_j = c_j L_j / sum, in logarithms (the likelihoods of millimetre noise are large).
-      double top = -std::numeric_limits<double>::infinity();
-      for (int j = 0; j < 2; ++j) top = std::max(top, std::log(c_mix_(j)) + modes_[static_cast<std::size_t>(j)].log_likelihood);
+      const Eigen::Vector2d lw(std::log(c_mix_(0)) + modes_[0].log_likelihood,
+                               std::log(c_mix_(1)) + modes_[1].log_likelihood);
+      const double top = lw.maxCoeff();
       if (std::isfinite(top)) {
-        for (int j = 0; j < 2; ++j)
-          mu_(j) = std::exp(std::log(c_mix_(j)) + modes_[static_cast<std::size_t>(j)].log_likelihood - top);
+        mu_ = (lw.array() - top).exp().matrix();
         mu_ /= mu_.sum();
       } else {
         mu_ = c_mix_;

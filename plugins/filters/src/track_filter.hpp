@@ -211,6 +211,10 @@ class TrackFilter {
   const Eigen::MatrixXd& covariance(const Mode& m) const { return m.kf ? m.kf->covariance() : m.rf->covariance(); }
   void prior();  // xs_, Ps_ = the filters' state and covariance (IMM: combined with c_)
   void mix();    // IMM mixing (header comment)
+  // The moments of a two-mode mixture, shared by the prior, the mixing and the output:
+  // mean = w0 x0 + w1 x1, spread = sum_j w_j (x_j - mean)(x_j - mean)^T (d_ as workspace).
+  void mixture(const Eigen::Vector2d& w, const Eigen::VectorXd& x0, const Eigen::VectorXd& x1,
+               Eigen::VectorXd& mean, Eigen::MatrixXd& spread);
   void note_rf_status(std::uint32_t failed);
   void emit_mode(Mode& m);  // m.x, P, Pmo, Peo at the output's time
   void emit_current();

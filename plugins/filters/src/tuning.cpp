@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 
 namespace rgbdflow::filters {
@@ -26,7 +27,7 @@ IncidenceFit fit_incidence_exponent(std::span<const TuningSample> samples) {
     const double ea = (s.measurement - s.true_frame_truth).dot(u);
     x.emplace_back(1.0, std::log(s.measurement.z()), -std::log(cos_i));
     e2.push_back(ea * ea + 1e-8);
-    const double deg = std::acos(std::min(cos_i, 1.0)) * 180.0 / std::acos(-1.0);
+    const double deg = std::acos(std::min(cos_i, 1.0)) * 180.0 / std::numbers::pi;
     lo = std::min(lo, deg);
     hi = std::max(hi, deg);
   }
