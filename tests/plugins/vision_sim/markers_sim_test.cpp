@@ -28,17 +28,22 @@ struct Projected {
   double minor_px = 0;  // apparent minor axis of the marker disc, px
 };
 
+// Marker m's whole disc (its major half-axis around the centre) at least `margin` px inside the
+// image of camera c: markers.detect rejects blobs within border_margin (2 px) of the edge.
+bool inside_image(const sim::MultiKinectSimulator& s, const sim::GroundTruth& gt, int c, int m, double radius,
+                  const Projected& px, double margin) {
+  const Intrinsics& k = s.cameras()[c].ir;
+  const double r_px = radius * k.fx / s.cameras()[c].sim.true_camera_to_world.inverse().apply(gt.markers[m]).z();
+  return px.pixel.x() - r_px >= margin && px.pixel.y() - r_px >= margin &&
+         px.pixel.x() + r_px <= k.width - 1 - margin && px.pixel.y() + r_px <= k.height - 1 - margin;
+}
+
 // Marker m fully visible to camera c: its centre and 16 rim points unoccluded for both the IR
 // and the colour camera (the markers are found in colour; an obstacle's edge can cut a disc for
 // one camera only) and in range, and the whole disc inside the image.
 bool fully_visible(const sim::MultiKinectSimulator& s, const sim::GroundTruth& gt, int c, int m, double radius,
                    const Projected& px) {
-  const Intrinsics& k = s.cameras()[c].ir;
-  const double r_px =
-      0.5 * 2.0 * radius * k.fx / s.cameras()[c].sim.true_camera_to_world.inverse().apply(gt.markers[m]).z();
-  if (px.pixel.x() - r_px < 0 || px.pixel.y() - r_px < 0 || px.pixel.x() + r_px > k.width - 1 ||
-      px.pixel.y() + r_px > k.height - 1)
-    return false;
+  if (!inside_image(s, gt, c, m, radius, px, 0.0)) return false;
   using View = sim::MultiKinectSimulator::View;
   auto seen = [&](const sim::GroundTruth& g) {
     return s.marker_visible(g, c, m, View::kIr) && s.marker_visible(g, c, m, View::kRgb);
@@ -51,16 +56,6 @@ bool fully_visible(const sim::MultiKinectSimulator& s, const sim::GroundTruth& g
     if (!seen(rim)) return false;
   }
   return true;
-}
-
-// Marker m's whole disc (its major half-axis around the centre) at least `margin` px inside the
-// image of camera c: markers.detect rejects blobs within border_margin (2 px) of the edge.
-bool inside_image(const sim::MultiKinectSimulator& s, const sim::GroundTruth& gt, int c, int m, double radius,
-                  const Projected& px, double margin) {
-  const Intrinsics& k = s.cameras()[c].ir;
-  const double r_px = radius * k.fx / s.cameras()[c].sim.true_camera_to_world.inverse().apply(gt.markers[m]).z();
-  return px.pixel.x() - r_px >= margin && px.pixel.y() - r_px >= margin &&
-         px.pixel.x() + r_px <= k.width - 1 - margin && px.pixel.y() + r_px <= k.height - 1 - margin;
 }
 
 Projected project(const CameraSpec& cam, const Eigen::Vector3d& world, double radius) {
