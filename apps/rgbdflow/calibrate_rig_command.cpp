@@ -190,9 +190,11 @@ int calibrate_rig_command(const GlobalOptions& g, const CalibrateRigArgs& a) {
                            {"camera_to_world", to_json(c.camera_to_world)}});
   }
   rig_doc["calibration"] = {{"by", "rgbdflow calibrate-rig"},
+                            {"rig", fs::proximate(rig_file).string()},
                             {"observations", observations.string()},
                             {"world", a.world},
                             {"anchor", res.anchor}};
+  if (!a.graph.empty()) rig_doc["calibration"]["graph"] = a.graph;
   write_file_atomically(a.out, rig_doc.dump(2) + '\n');
   const fs::path report = a.report.empty() ? fs::path(a.out).replace_extension(".report.json") : fs::path(a.report);
   const json rj = {{"rig", rig_file.string()},

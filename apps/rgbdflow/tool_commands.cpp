@@ -16,6 +16,7 @@
 #include <fstream>
 #include <iostream>
 #include <regex>
+#include <set>
 
 namespace rgbdflow::cli {
 
@@ -138,6 +139,7 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
   };
   std::vector<Run> runs;
   std::vector<Problem> problems;
+  std::set<std::string> declared;  // run names, also of runs whose graph has problems (reported once, above)
   for (std::size_t i = 0; i < spec["runs"].size(); ++i) {
     const json& r = spec["runs"][i];
     const std::string ptr = fmt::format("/runs/{}", i);
@@ -147,6 +149,7 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
           {label, ptr, "expected {\"name\": \"...\", \"graph\": \"file.json\", \"set\": [\"node.param=value\", ...]}"});
       continue;
     }
+    declared.insert(r["name"].get<std::string>());
     // The run's own overrides first, then the command line's, which win.
     std::vector<std::string> sets;
     if (r.contains("set")) {
@@ -192,8 +195,7 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
       }
       const std::string src = row[1];
       const std::string run_name = src.substr(0, src.find('/'));
-      if (src.find('/') == std::string::npos ||
-          std::none_of(runs.begin(), runs.end(), [&](const Run& x) { return x.name == run_name; }))
+      if (src.find('/') == std::string::npos || !declared.count(run_name))
         problems.push_back(
             {label, rptr + "/1", fmt::format("'{}' names no run of this spec (expected \"run/label\")", src)});
     }

@@ -193,7 +193,10 @@ TEST_F(CalibrateRigCommand, FivePercentWrongBlobsChangeNothing) {
 
 TEST_F(CalibrateRigCommand, MainJobWithTheCalibratedRigIsWithinFourMillimetres) {
   const fs::path a = dir_ / "main_before", b = dir_ / "main_after";
-  Result r = rgbdflow("run graphs/five_kinect.json -q --set 'trajectory.plots=false' --out '" + a.string() + "'");
+  // The main job on the hand-measured rig, then on the one calibrated here (five_kinect.json's
+  // own rig, graphs/rigs/lab5_calibrated.json, is the same calibration, committed).
+  Result r = rgbdflow("run graphs/five_kinect.json -q --set 'trajectory.plots=false' --set 'rig=" +
+                      (kSource / "graphs/rigs/lab5.json").string() + "' --out '" + a.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
   r = rgbdflow("run graphs/five_kinect.json -q --set 'trajectory.plots=false' --set 'rig=" +
                (dir_ / "lab5_calibrated.json").string() + "' --out '" + b.string() + "'");

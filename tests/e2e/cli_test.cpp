@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -14,7 +15,10 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace {
 
@@ -23,6 +27,95 @@ using nlohmann::json;
 
 json accuracy(const fs::path& out, const std::string& label) {
   return json::parse(read_file(out / ("accuracy_" + label + ".json")));
+}
+
+// The fused track's consistency recomputed from trajectory.csv, independently of eval.accuracy:
+// NEES e' P^-1 e with P inverted by its adjugate; the 95% bound of chi-square with 3 degrees of
+// freedom is 7.8147. Coasting runs: consecutive coasting ticks, the position sigma (sqrt of
+// trace P) of each and the time since the last measurement.
+struct Consistency {
+  int reported = 0, within_95 = 0, coasting = 0, coasting_beyond_3sigma = 0, lost = 0, lost_with_estimate = 0;
+  std::vector<std::vector<std::pair<double, double>>> coast_runs;  // (coast_s, sigma) per tick
+};
+
+Consistency consistency_of(const fs::path& trajectory_csv) {
+  std::ifstream in(trajectory_csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  for (std::stringstream h(line); std::getline(h, line, ',');) header.push_back(line);
+  const auto col = [&](const std::string& name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw std::runtime_error("trajectory.csv has no column " + name);
+    return static_cast<std::size_t>(it - header.begin());
+  };
+  const std::size_t valid = col("fused_valid"), status = col("status"), coast = col("coast_s"), ex = col("error_x"),
+                    pxx = col("p_xx");
+  Consistency c;
+  bool in_coast = false;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    for (std::stringstream r(line); std::getline(r, line, ',');) f.push_back(line);
+    if (f[status] == "lost") {
+      ++c.lost;
+      c.lost_with_estimate += f[valid] != "0";
+      in_coast = false;
+      continue;
+    }
+    if (f[valid] != "1") continue;
+    const double e[3] = {std::stod(f[ex]), std::stod(f[ex + 1]), std::stod(f[ex + 2])};
+    const double xx = std::stod(f[pxx]), xy = std::stod(f[pxx + 1]), xz = std::stod(f[pxx + 2]),
+                 yy = std::stod(f[pxx + 3]), yz = std::stod(f[pxx + 4]), zz = std::stod(f[pxx + 5]);
+    const double adj[3][3] = {{yy * zz - yz * yz, xz * yz - xy * zz, xy * yz - xz * yy},
+                              {xz * yz - xy * zz, xx * zz - xz * xz, xy * xz - xx * yz},
+                              {xy * yz - xz * yy, xy * xz - xx * yz, xx * yy - xy * xy}};
+    const double det = xx * adj[0][0] + xy * adj[0][1] + xz * adj[0][2];
+    double nees = 0.0;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) nees += e[i] * adj[i][j] * e[j] / det;
+    ++c.reported;
+    c.within_95 += nees <= 7.8147;
+    if (f[status] == "coasting") {
+      ++c.coasting;
+      const double diag[3] = {xx, yy, zz};
+      bool beyond = false;
+      for (int i = 0; i < 3; ++i) beyond = beyond || std::abs(e[i]) > 3.0 * std::sqrt(diag[i]);
+      c.coasting_beyond_3sigma += beyond;
+      if (!in_coast) c.coast_runs.emplace_back();
+      c.coast_runs.back().emplace_back(std::stod(f[coast]), std::sqrt(xx + yy + zz));
+      in_coast = true;
+    } else {
+      in_coast = false;
+    }
+  }
+  return c;
+}
+
+// The uncertainty issue's checks on one run: fused RMS over the reported ticks at most 0.02 m,
+// the fused NEES within the 95% bound on 90-99% of them (eval.accuracy's share equal to the one
+// recomputed here), at least 95% of the ticks some camera sees the markers reported; through a
+// gap the reported sigma grows with the time since the last measurement, the track is lost
+// before more than 1% of the coasting ticks are beyond three sigma, and a lost tick has no
+// estimate. Returns the recomputed numbers.
+Consistency expect_honest_uncertainty(const fs::path& out) {
+  const json a = accuracy(out, "rf");
+  const json& fused = a["results"]["fused"];
+  EXPECT_LE(fused["rms_overall"].get<double>(), 0.02);
+  const Consistency c = consistency_of(out / "trajectory.csv");
+  EXPECT_GT(c.reported, 0);
+  const double share = static_cast<double>(c.within_95) / c.reported;
+  EXPECT_NEAR(fused["nees_within_95"].get<double>(), share, 1e-9);
+  EXPECT_GE(share, 0.90);
+  EXPECT_LE(share, 0.99);
+  EXPECT_GE(fused["tracked_fraction"].get<double>(), 0.95);
+  EXPECT_EQ(c.lost_with_estimate, 0);
+  EXPECT_LE(c.coasting_beyond_3sigma, 0.01 * c.coasting);
+  for (const auto& run : c.coast_runs)
+    for (std::size_t i = 1; i < run.size(); ++i) {
+      EXPECT_NEAR(run[i].first - run[i - 1].first, 1.0 / 30.0, 1e-6);
+      EXPECT_GT(run[i].second, run[i - 1].second) << "coasting at " << run[i].first << " s";
+    }
+  return c;
 }
 
 class E2E : public ::testing::Test {
@@ -64,6 +157,7 @@ TEST_F(E2E, FiveKinectDefaultRunMeetsTheAccuracyTarget) {
   const json& fused = a["results"]["fused"];
   EXPECT_LE(fused["rms_overall"].get<double>(), 0.03);
   EXPECT_GE(fused["tracked_fraction"].get<double>(), 0.99);
+  expect_honest_uncertainty(out_);
   // fused.tum: one line per tick with an estimate; ground_truth.tum: one per tick; same stamps.
   std::ifstream f(out_ / "fused.tum"), g(out_ / "ground_truth.tum");
   std::string lf, lg;
@@ -84,6 +178,21 @@ TEST_F(E2E, FiveKinectDefaultRunMeetsTheAccuracyTarget) {
   for (const auto& s : stamps_f) EXPECT_NE(std::find(stamps_g.begin(), stamps_g.end(), s), stamps_g.end()) << s;
   EXPECT_TRUE(fs::exists(out_ / "stats.json"));
   EXPECT_TRUE(fs::exists(out_ / "trajectory.csv"));
+}
+
+// The flying path (graphs/tuning.json's procedure never saw it) with its full occlusions: the
+// same checks, and the occlusions do make the track coast and then lose it.
+TEST_F(E2E, FlyingPathCoastsThroughOcclusionsWithAnHonestCovariance) {
+  const Result r = rgbdflow(
+      "run graphs/five_kinect.json -q --set sim.motion=flying --set sim.seed=2 "
+      "--set trajectory.plots=false --out '" +
+      out_.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const Consistency c = expect_honest_uncertainty(out_);
+  EXPECT_GT(c.lost, 0);
+  std::size_t longest = 0;
+  for (const auto& run : c.coast_runs) longest = std::max(longest, run.size());
+  EXPECT_GE(longest, 3u);
 }
 
 TEST_F(E2E, SameSeedGivesIdenticalOutputs) {
@@ -199,9 +308,9 @@ TEST_F(E2E, ValidateReportsABrokenCrossParameterRuleWithItsPointer) {
 
 TEST_F(E2E, SigtermStopsARunLikeCtrlCWithCompleteOutputs) {
   // What timeout, docker stop and systemd send: the run stops, flushes and says it was interrupted.
-  const Result r = shell("\"$RGBDFLOW\" run graphs/five_kinect.json -q --frames 1000000 --out '" + out_.string() +
-                         "' & pid=$!; sleep " + std::to_string(3 * test_support::kTimeScale) +
-                         "; kill -TERM $pid; wait $pid");
+  const Result r =
+      shell("\"$RGBDFLOW\" run graphs/five_kinect.json -q --frames 1000000 --out '" + out_.string() +
+            "' & pid=$!; sleep " + std::to_string(3 * test_support::kTimeScale) + "; kill -TERM $pid; wait $pid");
   EXPECT_EQ(r.code, 128 + 15) << r.output;
   EXPECT_NE(r.output.find("stopped after"), std::string::npos) << r.output;
   expect_complete_outputs_of_a_stopped_run();
@@ -258,6 +367,17 @@ TEST_F(E2E, AblationSpecsMayCarryComments) {
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("/runs: expected a non-empty array of runs"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("not valid JSON"), std::string::npos) << r.output;
+}
+
+// A --set that breaks every run's graph is reported once, with the exit code of bad input, not
+// again for each table row that names the run.
+TEST_F(E2E, AblationWithABadSetReportsTheCauseOnly) {
+  const Result r =
+      rgbdflow("ablate graphs/ablation/paper.json --set rig=no/such/rig.json --out '" + out_.string() + "'");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--set rig: file not found"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("names no run"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
 }
 
 TEST_F(E2E, ExitCodes) {
