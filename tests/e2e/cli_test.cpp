@@ -175,6 +175,10 @@ TEST_F(E2E, FiveKinectDefaultRunMeetsTheAccuracyTarget) {
     }
   EXPECT_EQ(ng, 900);
   EXPECT_EQ(nf, static_cast<int>(fused["ticks_estimated"].get<double>()));
+  std::ifstream cov(out_ / "fused_covariance.txt");
+  int nc = 0;
+  for (std::string line; std::getline(cov, line);) nc += !line.empty() && line[0] != '#';
+  EXPECT_EQ(nc, nf);
   for (const auto& s : stamps_f) EXPECT_NE(std::find(stamps_g.begin(), stamps_g.end(), s), stamps_g.end()) << s;
   EXPECT_TRUE(fs::exists(out_ / "stats.json"));
   EXPECT_TRUE(fs::exists(out_ / "trajectory.csv"));

@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 
 namespace rgbdflow::dds {
 
@@ -110,12 +109,11 @@ std::string estimate_problem(const CameraEstimateMsg& m, int expected_index) {
     return fmt::format("stamp nanosec {} is not below 1e9", m.header.stamp.nanosec);
   if (m.camera_index != expected_index)
     return fmt::format("camera_index {} is not the rig's index {} of this camera", m.camera_index, expected_index);
-  if (m.has_truth && (!std::isfinite(m.truth_position.x) || !std::isfinite(m.truth_position.y) ||
-                      !std::isfinite(m.truth_position.z) || !std::isfinite(m.truth_velocity.x) ||
-                      !std::isfinite(m.truth_velocity.y) || !std::isfinite(m.truth_velocity.z) ||
-                      !std::isfinite(m.truth_orientation.x) || !std::isfinite(m.truth_orientation.y) ||
-                      !std::isfinite(m.truth_orientation.z) || !std::isfinite(m.truth_orientation.w) ||
-                      !std::isfinite(m.truth_yaw)))
+  if (m.has_truth &&
+      (!std::isfinite(m.truth_position.x) || !std::isfinite(m.truth_position.y) || !std::isfinite(m.truth_position.z) ||
+       !std::isfinite(m.truth_velocity.x) || !std::isfinite(m.truth_velocity.y) || !std::isfinite(m.truth_velocity.z) ||
+       !std::isfinite(m.truth_orientation.x) || !std::isfinite(m.truth_orientation.y) ||
+       !std::isfinite(m.truth_orientation.z) || !std::isfinite(m.truth_orientation.w) || !std::isfinite(m.truth_yaw)))
     return "non-finite ground truth";
   if (!m.valid) return "";
   if (!all_finite(m.x, 6)) return "non-finite state";
@@ -135,20 +133,14 @@ std::string estimate_problem(const CameraEstimateMsg& m, int expected_index) {
   return "";
 }
 
-void pose_covariance(const Eigen::Matrix3d& position_P, double orientation_variance, double* out) {
-  std::memset(out, 0, 36 * sizeof(double));
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) out[r * 6 + c] = position_P(r, c);
-  for (int i = 3; i < 6; ++i) out[i * 6 + i] = orientation_variance;
-}
-
 RosPoseWithCovarianceStamped to_pose(const FusedEstimate& f, const std::string& frame_id, double orientation_variance) {
   RosPoseWithCovarianceStamped m{};
   m.header.stamp = to_ros_time(f.stamp);
   m.header.frame_id = const_cast<char*>(frame_id.c_str());
   m.pose.pose.position = {f.position.x(), f.position.y(), f.position.z()};
   m.pose.pose.orientation = to_ros(f.orientation.normalized());
-  pose_covariance(f.P, orientation_variance, m.pose.covariance);
+  const auto cov = pose_covariance(f.P, orientation_variance);
+  std::copy(cov.begin(), cov.end(), m.pose.covariance);
   return m;
 }
 

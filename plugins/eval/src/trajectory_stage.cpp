@@ -11,19 +11,25 @@
 //                              coast_s as FusedEstimate says; p_* the fused position
 //                              covariance, m^2, world frame, "nan" when lost; "nan" where a
 //                              value does not exist, which breaks the plotted lines)
+//            fused_covariance.txt  a line per line of fused.tum: `t c0 ... c35`, the ROS
+//                              PoseWithCovariance 6x6 (row-major, over x y z and the rotations
+//                              about X Y Z; rgbdflow/pose_covariance.hpp): the fused position
+//                              covariance, m^2, and orientation_variance on the orientation diagonal
 //            cameras.dat       camera positions (camera_to_world T) and ids, for the plot
 //            trajectory.gp     the gnuplot script, run at finish when gnuplot is installed:
 //            trajectory_top.png  x-y from above: truth, fused, cameras labelled by id
 //            error_per_axis.png  error x, y, z (m) over time (s)
-//          fused.tum, ground_truth.tum and trajectory.csv are written as NAME.partial and renamed
+//          fused.tum, ground_truth.tum, trajectory.csv and fused_covariance.txt are written as NAME.partial and renamed
 //          when the run finishes; every write is checked (a full disk fails the run, naming the
 //          file); cameras.dat and trajectory.gp are written atomically.
 // Params:  plots   bool, default true (run gnuplot at finish; without gnuplot: a warning)
 //          gnuplot string, default "gnuplot" (the program)
+//          orientation_variance  number > 0, default 1e6 (rad^2; the orientation has no covariance)
 // Example: {"id": "trajectory", "stage": "eval.trajectory"}
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
+#include <rgbdflow/pose_covariance.hpp>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -94,6 +100,7 @@ unset output
 struct TrajectoryOptions {
   bool plots = true;
   std::string gnuplot = "gnuplot";
+  double orientation_variance = kUnknownOrientationVariance;
 };
 
 class TrajectoryStage final : public StageOf<TrajectoryOptions> {
@@ -103,17 +110,26 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     s.input(fused_in_, "fused", "fused estimate (world frame), truth attached");
     s.param("plots", &TrajectoryOptions::plots).describe("run gnuplot at finish (a warning when it is missing)");
     s.param("gnuplot", &TrajectoryOptions::gnuplot).describe("the gnuplot program");
+    s.param("orientation_variance", &TrajectoryOptions::orientation_variance)
+        .exclusive_minimum(0)
+        .describe(
+            "variance (rad^2) on the orientation diagonal of fused_covariance.txt: the orientation is not estimated");
     s.stateful();
   }
 
   void configure(const TrajectoryOptions& options, const StageContext& ctx) override {
     plots_ = options.plots;
     gnuplot_ = options.gnuplot;
+    orientation_variance_ = options.orientation_variance;
     dir_ = ctx.output_dir;
     rig_ = ctx.rig;
     fused_tum_.emplace(dir_ / "fused.tum", true);
     truth_tum_.emplace(dir_ / "ground_truth.tum", true);
     csv_.emplace(dir_ / "trajectory.csv", true);
+    covariance_.emplace(dir_ / "fused_covariance.txt", true);
+    covariance_->write(
+        "# t c0 ... c35: ROS PoseWithCovariance 6x6, row-major over x y z rx ry rz (m^2, rad^2); one line per "
+        "fused.tum line\n");
     csv_->write(
         "tick,stamp,fused_x,fused_y,fused_z,fused_valid,truth_x,truth_y,truth_z,error_x,error_y,error_z,"
         "status,coast_s,p_xx,p_xy,p_xz,p_yy,p_yz,p_zz");
@@ -131,7 +147,12 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     const auto f = io.get(fused_in_);
     if (!f) return;
     const double t = f->stamp;
-    if (f->valid) tum_line(*fused_tum_, t, f->position, f->orientation);
+    if (f->valid) {
+      tum_line(*fused_tum_, t, f->position, f->orientation);
+      covariance_->print("%.9f", t);
+      for (const double v : pose_covariance(f->P, orientation_variance_)) covariance_->print(" %.9g", v);
+      covariance_->write("\n");
+    }
     const bool truth = f->truth && f->truth->valid;
     if (truth) tum_line(*truth_tum_, t, f->truth->position, f->truth->orientation);
     const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::nan(""));
@@ -154,7 +175,7 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     if (!csv_) return;
     // Every file is closed (and renamed from .partial) even when one of them fails.
     std::string errors;
-    for (auto* f : {&fused_tum_, &truth_tum_, &csv_}) {
+    for (auto* f : {&fused_tum_, &truth_tum_, &csv_, &covariance_}) {
       try {
         (*f)->close();
       } catch (const std::exception& e) {
@@ -181,9 +202,10 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
   Input<FusedEstimate> fused_in_;
   bool plots_ = true;
   std::string gnuplot_;
+  double orientation_variance_ = kUnknownOrientationVariance;
   std::filesystem::path dir_;
   std::shared_ptr<const Rig> rig_;
-  std::optional<OutputFile> fused_tum_, truth_tum_, csv_;
+  std::optional<OutputFile> fused_tum_, truth_tum_, csv_, covariance_;
 };
 
 }  // namespace rgbdflow::eval

@@ -1,5 +1,5 @@
 // eval.trajectory: the TUM files parse back with the right stamps and values, the CSV has a row
-// per tick, and the PNGs are valid PNG files when gnuplot is installed.
+// per tick, fused_covariance.txt a ROS 6x6 per fused line, and the PNGs are valid PNG files when gnuplot is installed.
 #include "plugin_registry.hpp"
 
 #include <rgbdflow/testing/stage_runner.hpp>
@@ -87,6 +87,23 @@ TEST(EvalTrajectoryStage, WritesTumCsvAndPlots) {
   EXPECT_NEAR(fused[40][0], 100.0 + 50 / 30.0, 1e-9);
   EXPECT_NEAR(gt[40][0], 100.0 + 40 / 30.0, 1e-9);
 
+  // fused_covariance.txt: a line per fused.tum line with its stamp and the ROS 6x6 (row-major over
+  // x y z rx ry rz): P in the position block, 1e6 rad^2 on the orientation diagonal, zeros elsewhere.
+  std::vector<std::vector<double>> cov;
+  for (auto& row : read_rows(dir.path() / "fused_covariance.txt"))
+    if (!row.empty()) cov.push_back(row);
+  ASSERT_EQ(cov.size(), fused.size());
+  const double P[3][3] = {{1e-4, 2e-6, 3e-6}, {2e-6, 4e-4, 5e-6}, {3e-6, 5e-6, 9e-4}};
+  for (std::size_t i = 0; i < cov.size(); ++i) {
+    ASSERT_EQ(cov[i].size(), 37u);
+    EXPECT_EQ(cov[i][0], fused[i][0]);
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) {
+        const double want = r < 3 && c < 3 ? P[r][c] : r == c ? 1e6 : 0.0;
+        EXPECT_DOUBLE_EQ(cov[i][1 + 6 * r + c], want) << "line " << i << " (" << r << ", " << c << ")";
+      }
+  }
+
   std::ifstream csv(dir.path() / "trajectory.csv");
   std::string header, line;
   std::getline(csv, header);
@@ -102,7 +119,9 @@ TEST(EvalTrajectoryStage, WritesTumCsvAndPlots) {
     const int k = rows % 50;
     const char* status = k >= 40 ? "lost" : k < 30 ? "measured" : "coasting";
     EXPECT_EQ(f[12], status) << line;
-    if (k == 35) EXPECT_NEAR(std::stod(f[13]), 6 / 30.0, 1e-6);
+    if (k == 35) {
+      EXPECT_NEAR(std::stod(f[13]), 6 / 30.0, 1e-6);
+    }
     if (k < 40) {
       EXPECT_DOUBLE_EQ(std::stod(f[14]), 1e-4);
       EXPECT_DOUBLE_EQ(std::stod(f[15]), 2e-6);

@@ -7,15 +7,9 @@
 //     1e9; negative stamps keep 0 <= nanosec < 1e9 (ROS). Never the time of sending.
 //   - Quaternions: ROS order x y z w (Eigen's coeffs() order, not its constructor's w x y z).
 //   - Matrices: row-major (ROS), so covariance[6 r + c] = P(r, c).
-//   - PoseWithCovariance.covariance is 6x6 over (x, y, z, rotation about X, Y, Z): the position
-//     block (rows/columns 0..2) is the fused 3x3 P, the cross terms are 0, and the orientation
-//     block is diagonal with `orientation_variance` (default kUnknownOrientationVariance = 1e6
-//     rad^2). The fused orientation is the best camera's measured one (fusion_stage.hpp) and has no
-//     covariance of its own; geometry_msgs defines no "unknown" marker for PoseWithCovariance (the
-//     -1 in element 0 of sensor_msgs/Imu marks a whole matrix as unknown, and a zero matrix means
-//     "covariance unknown" for the whole pose), so the position block stays usable and the
-//     orientation gets a variance so large that filters (robot_localization, ...) give it no
-//     weight.
+//   - PoseWithCovariance.covariance: rgbdflow::pose_covariance (rgbdflow/pose_covariance.hpp),
+//     the fused 3x3 P and `orientation_variance` (default kUnknownOrientationVariance = 1e6 rad^2)
+//     on the orientation diagonal; that header says why.
 //   - TF: the rig's camera_to_world of camera c is the transform with header.frame_id = world
 //     frame and child_frame_id = the camera id (it maps camera points into the world, as
 //     tf2 parent <- child transforms do).
@@ -23,6 +17,7 @@
 
 #include <rgbdflow/dds/types.hpp>
 #include <rgbdflow/messages.hpp>
+#include <rgbdflow/pose_covariance.hpp>
 #include <rgbdflow/rig.hpp>
 
 #include <cstdint>
@@ -31,8 +26,6 @@
 #include <vector>
 
 namespace rgbdflow::dds {
-
-inline constexpr double kUnknownOrientationVariance = 1e6;  // rad^2
 
 RosTime to_ros_time(double stamp_s);
 double from_ros_time(const RosTime& t);
@@ -85,9 +78,6 @@ std::string estimate_problem(const CameraEstimateMsg& m, int expected_index);
 // which must outlive it). The stamp is the fused estimate's (the capture's).
 RosPoseWithCovarianceStamped to_pose(const FusedEstimate& f, const std::string& frame_id,
                                      double orientation_variance = kUnknownOrientationVariance);
-
-// The 6x6 covariance of to_pose (row-major into out[36]).
-void pose_covariance(const Eigen::Matrix3d& position_P, double orientation_variance, double* out);
 
 // The rig's extrinsics as TransformStamped_ (one per camera, child_frame_id = camera id,
 // header.frame_id = world_frame, stamp = stamp_s). The strings point into the rig and world_frame.
