@@ -1,5 +1,5 @@
 // graphs/rigs/*.json are what the layout functions produce (so they cannot drift), and parse;
-// lab5_calibrated.json is what calibrate-rig made of lab5.json.
+// lab5_calibrated.json and lab6_calibrated.json are what calibrate-rig made of lab5 and lab6.
 #include <rgbdflow/capture/rig_files.hpp>
 #include <rgbdflow/capture/sim/lab_layout.hpp>
 
@@ -31,39 +31,49 @@ TEST(RigFiles, CommittedFilesEqualTheGenerator) {
     EXPECT_EQ(read(name), doc) << "graphs/rigs/" << name << ".json is stale: run rgbdflow_write_rigs graphs/rigs";
 }
 
-// graphs/rigs/lab5_calibrated.json, the rig of five_kinect.json, is lab5.json with the
-// extrinsics that calibrate-rig estimated from the markers (graphs/calibrate_rig.json): every
-// other field is lab5's (else lab5 changed and the calibration is stale), and each camera is
-// within a few millimetres of the simulator's true pose, which lab5 misses by 1 cm.
-TEST(RigFiles, Lab5CalibratedIsLab5WithExtrinsicsNearTheTruth) {
-  nlohmann::json calibrated = read("lab5_calibrated"), lab5 = read("lab5");
-  ASSERT_TRUE(calibrated.contains("calibration"));
-  EXPECT_EQ(calibrated["calibration"]["by"], "rgbdflow calibrate-rig");
-  EXPECT_EQ(calibrated["calibration"]["graph"], "graphs/calibrate_rig.json");
-  EXPECT_EQ(calibrated["calibration"]["world"], "reference");
-  calibrated.erase("calibration");
-  for (auto* doc : {&calibrated, &lab5})
-    for (auto& cam : (*doc)["cameras"]) {
-      cam.erase("camera_to_world");
-      cam.erase("camera_to_world_uncertainty");
-    }
-  EXPECT_EQ(calibrated, lab5) << "graphs/rigs/lab5_calibrated.json is stale: rgbdflow calibrate-rig --graph "
-                                 "graphs/calibrate_rig.json --world reference --out graphs/rigs/lab5_calibrated.json";
+// graphs/rigs/lab5_calibrated.json and lab6_calibrated.json, the rigs of five_kinect.json and
+// six_kinect.json, are lab5.json and lab6.json with the extrinsics that calibrate-rig estimated
+// from the markers (graphs/calibrate_rig.json): every other field is the hand-measured rig's
+// (else that rig changed and the calibration is stale), and each camera is within a few
+// millimetres of the simulator's true pose (the generator's, in the hand-measured rig's
+// `simulation` block), which the hand-measured rig misses by 1 cm.
+TEST(RigFiles, CalibratedLabRigsAreTheLabRigsWithExtrinsicsNearTheTruth) {
+  for (const std::string name : {"lab5", "lab6"}) {
+    SCOPED_TRACE(name);
+    nlohmann::json calibrated = read(name + "_calibrated"), hand = read(name);
+    ASSERT_TRUE(calibrated.contains("calibration"));
+    EXPECT_EQ(calibrated["calibration"]["by"], "rgbdflow calibrate-rig");
+    EXPECT_EQ(calibrated["calibration"]["rig"], "graphs/rigs/" + name + ".json");
+    EXPECT_EQ(calibrated["calibration"]["graph"], "graphs/calibrate_rig.json");
+    EXPECT_EQ(calibrated["calibration"]["world"], "reference");
+    calibrated.erase("calibration");
+    for (auto* doc : {&calibrated, &hand})
+      for (auto& cam : (*doc)["cameras"]) {
+        cam.erase("camera_to_world");
+        cam.erase("camera_to_world_uncertainty");
+      }
+    EXPECT_EQ(calibrated, hand) << "graphs/rigs/" << name
+                                << "_calibrated.json is stale: rgbdflow calibrate-rig --graph graphs/calibrate_rig.json "
+                                   "--rig graphs/rigs/"
+                                << name << ".json --world reference --out graphs/rigs/" << name << "_calibrated.json";
 
-  const Rig rig = load_rig(kRigs / "lab5_calibrated.json");
-  const auto truth = sim::default_lab_cameras();
-  ASSERT_EQ(rig.cameras.size(), truth.size());
-  for (std::size_t c = 0; c < truth.size(); ++c) {
-    const RigidTransform& t = truth[c].sim.true_camera_to_world;
-    const RigidTransform& x = rig.cameras[c].camera_to_world;
-    EXPECT_LT((x.T - t.T).norm(), 0.003) << rig.cameras[c].id;
-    EXPECT_LT(Eigen::AngleAxisd(t.R.transpose() * x.R).angle() * 180.0 / M_PI, 0.06) << rig.cameras[c].id;
-    // The solve's covariance: symmetric, positive semi-definite, sub-millimetre.
-    const Eigen::Matrix<double, 6, 6>& cov = rig.cameras[c].camera_to_world_covariance;
-    EXPECT_LT((cov - cov.transpose()).norm(), 1e-15) << rig.cameras[c].id;
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(cov);
-    EXPECT_GE(eig.eigenvalues().minCoeff(), -1e-15) << rig.cameras[c].id;
-    EXPECT_LT(std::sqrt(cov.bottomRightCorner<3, 3>().trace()), 0.002) << rig.cameras[c].id;
+    const Rig rig = load_rig(kRigs / (name + "_calibrated.json"));
+    const Rig truth = load_rig(kRigs / (name + ".json"));
+    ASSERT_EQ(rig.cameras.size(), truth.cameras.size());
+    for (std::size_t c = 0; c < truth.cameras.size(); ++c) {
+      const std::string& id = rig.cameras[c].id;
+      const RigidTransform& t = truth.cameras[c].sim.true_camera_to_world;
+      const RigidTransform& x = rig.cameras[c].camera_to_world;
+      EXPECT_NEAR((truth.cameras[c].camera_to_world.T - t.T).norm(), 0.01, 1e-9) << id;
+      EXPECT_LT((x.T - t.T).norm(), 0.003) << id;
+      EXPECT_LT(Eigen::AngleAxisd(t.R.transpose() * x.R).angle() * 180.0 / M_PI, 0.06) << id;
+      // The solve's covariance: symmetric, positive semi-definite, sub-millimetre.
+      const Eigen::Matrix<double, 6, 6>& cov = rig.cameras[c].camera_to_world_covariance;
+      EXPECT_LT((cov - cov.transpose()).norm(), 1e-15) << id;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(cov);
+      EXPECT_GE(eig.eigenvalues().minCoeff(), -1e-15) << id;
+      EXPECT_LT(std::sqrt(cov.bottomRightCorner<3, 3>().trace()), 0.002) << id;
+    }
   }
 }
 
