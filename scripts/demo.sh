@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job: install what is missing, build, and run the five-camera graph on the built-in
-# simulator. Results (fused.tum, ground_truth.tum, accuracy tables, plots, stats.json) go to out/.
+# simulator. Results (fused.tum, ground_truth.tum, trajectory.csv, fused_covariance.txt, accuracy
+# tables, plots, stats.json) go to out/.
 # Extra arguments go to `rgbdflow run`, e.g. scripts/demo.sh --frames 300.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ensure_packages
@@ -11,4 +12,4 @@ log "running graphs/five_kinect.json -> out/"
 echo
 [ -f out/accuracy_rf.md ] && cat out/accuracy_rf.md
 echo
-log "done: see out/ (accuracy_*.md, fused.tum, trajectory_top.png, error_per_axis.png, stats.json)"
+log "done: see out/ (accuracy_*.md, fused.tum, trajectory.csv, fused_covariance.txt, trajectory_top.png, error_per_axis.png, stats.json)"

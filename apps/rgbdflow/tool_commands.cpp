@@ -164,7 +164,12 @@ int ablate(const GlobalOptions& g, const AblateArgs& a) {
     try {
       runs.push_back({r["name"], load_graph(spec_path.parent_path() / r["graph"].get<std::string>(), sets, *registry)});
     } catch (const InputError& e) {
-      for (const auto& p : e.problems()) problems.push_back(p);
+      // A problem every run shares (a --set of the command line) is reported once.
+      for (const auto& p : e.problems())
+        if (std::none_of(problems.begin(), problems.end(), [&](const Problem& q) {
+              return q.file == p.file && q.pointer == p.pointer && q.message == p.message;
+            }))
+          problems.push_back(p);
     }
   }
   // Tables: every row names "run/label" of a run above.

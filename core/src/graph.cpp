@@ -1147,7 +1147,15 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
   for (auto& o : overrides) o.value = detail::substitute_cameras(o.value, ids);  // --set sim.cameras='${cameras}'
   g.nodes = detail::resolve_nodes(detail::expand_per_camera(doc.nodes, *rig, &g.cameras), overrides, registry, *rig,
                                   problems);
-  detail::check_overrides_used(overrides, g.nodes, problems);
+  // A rig that did not load (reported above) expands no per-camera node: overrides of those
+  // nodes are not reported again as naming no node.
+  std::vector<detail::Override> checked = overrides;
+  if (doc.rig && rig->cameras.empty())
+    std::erase_if(checked, [&](const detail::Override& o) {
+      return std::any_of(doc.nodes.begin(), doc.nodes.end(),
+                         [&](const NodeSpec& n) { return n.per_camera && n.id == o.node; });
+    });
+  detail::check_overrides_used(checked, g.nodes, problems);
   detail::ResolvedEdges resolved = detail::resolve_edges(detail::expand_per_camera(doc.edges, *rig, &g.cameras),
                                                          g.nodes, *rig, problems, &g.cameras);
   detail::check_connections(g.nodes, resolved, problems);

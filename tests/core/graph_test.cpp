@@ -280,6 +280,17 @@ TEST_F(GraphTest, MissingFiles) {
                                  "/missing.csv (parameter 'data' of node p)"));
 }
 
+// A rig that does not load expands no per-camera node; a --set of one is not reported again as
+// naming no node (the rig is the cause), while a --set of a node that exists nowhere still is.
+TEST_F(GraphTest, MissingRigIsTheOneProblemOfItsPerCameraOverrides) {
+  const auto p = problems("g.json", R"({"rig": "nowhere.json", "nodes": [{"id": "src", "stage": "test.source"}],
+    "per_camera": {"nodes": [{"id": "p_${camera}", "stage": "test.params"}], "edges": ["src.out -> p_${camera}.in"]}})",
+                          {"p_${camera}.gain=2", "nosuch.gain=2"});
+  const std::string d = dir_.path().string();
+  EXPECT_THAT(p, ElementsAre(file("g.json") + ": /rig: file not found: " + d + "/nowhere.json",
+                             "command line: --set nosuch.gain: no node 'nosuch'"));
+}
+
 TEST_F(GraphTest, MissingExtendsFile) {
   const auto p = problems("g.json", R"({"extends": "base.json"})");
   EXPECT_THAT(p, ElementsAre(file("g.json") + ": /extends: file not found: " + dir_.path().string() + "/base.json"));

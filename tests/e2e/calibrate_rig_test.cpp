@@ -191,6 +191,26 @@ TEST_F(CalibrateRigCommand, FivePercentWrongBlobsChangeNothing) {
   EXPECT_GE(outliers, injected * 9 / 10) << r.output;  // a wrong blob at a tick only one camera saw adds nothing
 }
 
+// graphs/rigs/lab5_calibrated.json, the main job's rig, is the calibration this command makes
+// now (the fixture ran the command that made it): a change to the detection or the solve that
+// moves a camera by more than a tenth of its 1-sigma (about 50 microns, 1e-3 degrees) makes the
+// committed rig stale. (Not exact: the per-pixel stages' instruction set is chosen by the CPU.)
+TEST_F(CalibrateRigCommand, TheMainJobsCommittedRigIsWhatThisCalibrationGives) {
+  const json fresh = read_json(dir_ / "lab5_calibrated.json");
+  const json committed = read_json(kSource / "graphs/rigs/lab5_calibrated.json");
+  const std::string redo =
+      "graphs/rigs/lab5_calibrated.json is stale: rgbdflow calibrate-rig --graph graphs/calibrate_rig.json --world "
+      "reference --out graphs/rigs/lab5_calibrated.json";
+  ASSERT_EQ(fresh["cameras"].size(), committed["cameras"].size());
+  for (std::size_t i = 0; i < fresh["cameras"].size(); ++i) {
+    const Pose a = pose_of(fresh["cameras"][i]["camera_to_world"]);
+    const Pose b = pose_of(committed["cameras"][i]["camera_to_world"]);
+    EXPECT_LT((a.T - b.T).norm(), 5e-5) << "camera " << i << ": " << redo;
+    EXPECT_LT(Eigen::AngleAxisd(a.R.transpose() * b.R).angle() / kDeg, 1e-3) << "camera " << i << ": " << redo;
+  }
+  EXPECT_EQ(fresh["calibration"]["anchor"], committed["calibration"]["anchor"]) << redo;
+}
+
 TEST_F(CalibrateRigCommand, MainJobWithTheCalibratedRigIsWithinFourMillimetres) {
   const fs::path a = dir_ / "main_before", b = dir_ / "main_after";
   // The main job on the hand-measured rig, then on the one calibrated here (five_kinect.json's

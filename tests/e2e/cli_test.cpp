@@ -30,8 +30,8 @@ json accuracy(const fs::path& out, const std::string& label) {
 }
 
 // The fused track's consistency recomputed from trajectory.csv, independently of eval.accuracy:
-// NEES e' P^-1 e with P inverted by its adjugate; the 95% bound of chi-square with 3 degrees of
-// freedom is 7.8147. Coasting runs: consecutive coasting ticks, the position sigma (sqrt of
+// NEES e' P^-1 e with P inverted by its adjugate; the 95% point of chi-square with 3 degrees of
+// freedom is 7.814727903251178. Coasting runs: consecutive coasting ticks, the position sigma (sqrt of
 // trace P) of each and the time since the last measurement.
 struct Consistency {
   int reported = 0, within_95 = 0, coasting = 0, coasting_beyond_3sigma = 0, lost = 0, lost_with_estimate = 0;
@@ -49,13 +49,17 @@ Consistency consistency_of(const fs::path& trajectory_csv) {
     if (it == header.end()) throw std::runtime_error("trajectory.csv has no column " + name);
     return static_cast<std::size_t>(it - header.begin());
   };
-  const std::size_t valid = col("fused_valid"), status = col("status"), coast = col("coast_s"), ex = col("error_x"),
-                    pxx = col("p_xx");
+  const std::size_t valid = col("fused_valid"), status = col("status"), coast = col("coast_s");
+  const std::size_t ec[3] = {col("error_x"), col("error_y"), col("error_z")};
+  const std::size_t pc[6] = {col("p_xx"), col("p_xy"), col("p_xz"), col("p_yy"), col("p_yz"), col("p_zz")};
   Consistency c;
   bool in_coast = false;
   while (std::getline(in, line)) {
     std::vector<std::string> f;
     for (std::stringstream r(line); std::getline(r, line, ',');) f.push_back(line);
+    if (f.size() != header.size())
+      throw std::runtime_error("trajectory.csv: a row of " + std::to_string(f.size()) + " fields, the header has " +
+                               std::to_string(header.size()));
     if (f[status] == "lost") {
       ++c.lost;
       c.lost_with_estimate += f[valid] != "0";
@@ -63,9 +67,9 @@ Consistency consistency_of(const fs::path& trajectory_csv) {
       continue;
     }
     if (f[valid] != "1") continue;
-    const double e[3] = {std::stod(f[ex]), std::stod(f[ex + 1]), std::stod(f[ex + 2])};
-    const double xx = std::stod(f[pxx]), xy = std::stod(f[pxx + 1]), xz = std::stod(f[pxx + 2]),
-                 yy = std::stod(f[pxx + 3]), yz = std::stod(f[pxx + 4]), zz = std::stod(f[pxx + 5]);
+    const double e[3] = {std::stod(f[ec[0]]), std::stod(f[ec[1]]), std::stod(f[ec[2]])};
+    const double xx = std::stod(f[pc[0]]), xy = std::stod(f[pc[1]]), xz = std::stod(f[pc[2]]), yy = std::stod(f[pc[3]]),
+                 yz = std::stod(f[pc[4]]), zz = std::stod(f[pc[5]]);
     const double adj[3][3] = {{yy * zz - yz * yz, xz * yz - xy * zz, xy * yz - xz * yy},
                               {xz * yz - xy * zz, xx * zz - xz * xz, xy * xz - xx * yz},
                               {xy * yz - xz * yy, xy * xz - xx * yz, xx * yy - xy * xy}};
@@ -74,7 +78,7 @@ Consistency consistency_of(const fs::path& trajectory_csv) {
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) nees += e[i] * adj[i][j] * e[j] / det;
     ++c.reported;
-    c.within_95 += nees <= 7.8147;
+    c.within_95 += nees <= 7.814727903251178;
     if (f[status] == "coasting") {
       ++c.coasting;
       const double diag[3] = {xx, yy, zz};
@@ -93,10 +97,10 @@ Consistency consistency_of(const fs::path& trajectory_csv) {
 
 // The uncertainty issue's checks on one run: fused RMS over the reported ticks at most 0.02 m,
 // the fused NEES within the 95% bound on 90-99% of them (eval.accuracy's share equal to the one
-// recomputed here), at least 95% of the ticks some camera sees the markers reported; through a
-// gap the reported sigma grows with the time since the last measurement, the track is lost
-// before more than 1% of the coasting ticks are beyond three sigma, and a lost tick has no
-// estimate. Returns the recomputed numbers.
+// recomputed here from the CSV's rounded values, to a tick), at least 95% of the ticks some camera sees the markers
+// reported; through a gap the reported sigma grows with the time since the last measurement, the track is lost before
+// more than 1% of the coasting ticks are beyond three sigma, and a lost tick has no estimate. Returns the recomputed
+// numbers.
 Consistency expect_honest_uncertainty(const fs::path& out) {
   const json a = accuracy(out, "rf");
   const json& fused = a["results"]["fused"];
@@ -104,7 +108,7 @@ Consistency expect_honest_uncertainty(const fs::path& out) {
   const Consistency c = consistency_of(out / "trajectory.csv");
   EXPECT_GT(c.reported, 0);
   const double share = static_cast<double>(c.within_95) / c.reported;
-  EXPECT_NEAR(fused["nees_within_95"].get<double>(), share, 1e-9);
+  EXPECT_NEAR(fused["nees_within_95"].get<double>(), share, 1.5 / c.reported);
   EXPECT_GE(share, 0.90);
   EXPECT_LE(share, 0.99);
   EXPECT_GE(fused["tracked_fraction"].get<double>(), 0.95);
@@ -374,14 +378,16 @@ TEST_F(E2E, AblationSpecsMayCarryComments) {
 }
 
 // A --set that breaks every run's graph is reported once, with the exit code of bad input, not
-// again for each table row that names the run.
-TEST_F(E2E, AblationWithABadSetReportsTheCauseOnly) {
-  const Result r =
-      rgbdflow("ablate graphs/ablation/paper.json --set rig=no/such/rig.json --out '" + out_.string() + "'");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("--set rig: file not found"), std::string::npos) << r.output;
-  EXPECT_EQ(r.output.find("names no run"), std::string::npos) << r.output;
-  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+// again for each run (perception.json has seven) or each table row that names a run.
+TEST_F(E2E, AblationWithABadSetReportsTheCauseOnce) {
+  for (const char* spec : {"paper", "perception"}) {
+    const Result r = rgbdflow("ablate graphs/ablation/" + std::string(spec) +
+                              ".json --set rig=no/such/rig.json --out '" + out_.string() + "'");
+    EXPECT_EQ(r.code, 2) << spec << ": " << r.output;
+    EXPECT_NE(r.output.find("--set rig: file not found"), std::string::npos) << spec << ": " << r.output;
+    EXPECT_EQ(r.output.find("names no run"), std::string::npos) << spec << ": " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << spec << ": " << r.output;
+  }
 }
 
 TEST_F(E2E, ExitCodes) {

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include <array>
+#include <cstddef>
 
 namespace rgbdflow {
 

@@ -176,6 +176,7 @@ class TrajectoryStage final : public StageOf<TrajectoryOptions> {
     // Every file is closed (and renamed from .partial) even when one of them fails.
     std::string errors;
     for (auto* f : {&fused_tum_, &truth_tum_, &csv_, &covariance_}) {
+      if (!*f) continue;  // not opened: configure failed after the files before it
       try {
         (*f)->close();
       } catch (const std::exception& e) {

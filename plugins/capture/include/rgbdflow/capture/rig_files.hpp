@@ -2,6 +2,7 @@
 //
 // graphs/rigs/*.json are generated from these functions by rgbdflow_write_rigs (plugins/capture/
 // tools) and committed; a test checks that the committed files equal what the functions give.
+// The exceptions, lab5_calibrated.json and lab6_calibrated.json, are rgbdflow calibrate-rig's.
 #pragma once
 
 #include <rgbdflow/rig.hpp>
