@@ -17,11 +17,12 @@
 //          manoeuvre_psd, switch_probability  grid axes of the IMM (with accel_psd, measurement_scale)
 //          required_sigma_m    0.02: the accuracy reported ticks must have (caps max_sigma_m)
 // Procedure: each camera's sequence (measurement when the pose is valid; ground truth moved into
-//   that camera's frame with the rig's calibrated extrinsics) is run through exactly the filter the
-//   stages run (TrackFilter) for every grid point; the score is the position RMS over every tick
-//   with an estimate and truth, all cameras together (sequences are chained with a gap longer than
-//   max_coast, so each camera starts a fresh track). Run it on a scenario that is not the evaluation
-//   one (graphs/tuning.json: figure-eight motion, another seed).
+//   that camera's frame through its true pose, the simulator's, so that the rig's extrinsic errors,
+//   which the rig's uncertainty accounts for, enter neither the score nor the covariance) is run through exactly the
+//   filter the stages run (TrackFilter) for every grid point; the score is the position RMS over every tick with an
+//   estimate and truth, all cameras together (sequences are chained with a gap longer than max_coast, so each camera
+//   starts a fresh track). Run it on a scenario that is not the evaluation one (graphs/tuning.json: figure-eight
+//   motion, another seed).
 // Example: {"id": "tune", "stage": "filters.tune"}
 #include "tuning.hpp"
 
@@ -84,8 +85,7 @@ class TuneStage final : public StageOf<TuningGrid> {
       s.measurement = pose->position;
       if (pose->truth && pose->truth->valid) {
         s.has_truth = true;
-        s.truth = rig_->cameras[c].camera_to_world.inverse().apply(pose->truth->position);
-        s.true_frame_truth = rig_->cameras[c].sim.true_camera_to_world.inverse().apply(pose->truth->position);
+        s.truth = rig_->cameras[c].sim.true_camera_to_world.inverse().apply(pose->truth->position);
       }
       s.up = rig_->cameras[c].camera_to_world.R.transpose() * Eigen::Vector3d::UnitZ();
       sequences_[c].push_back(s);
@@ -122,9 +122,10 @@ class TuneStage final : public StageOf<TuningGrid> {
                           {"max_deg", incidence.max_deg},
                           {"depth_exponent", incidence.depth_exponent}}}};
     std::string md =
-        fmt::format("Measurement model: incidence_exponent {:.3g} (fitted to {} raw measurements at {:.1f}-{:.1f} "
-                    "degrees of incidence; every filter below uses it).\n\n",
-                    incidence.exponent, incidence.ticks, incidence.min_deg, incidence.max_deg) +
+        fmt::format(
+            "Measurement model: incidence_exponent {:.3g} (fitted to {} raw measurements at {:.1f}-{:.1f} "
+            "degrees of incidence; every filter below uses it).\n\n",
+            incidence.exponent, incidence.ticks, incidence.min_deg, incidence.max_deg) +
         "| filter | motion_model | accel_psd | jerk_psd | manoeuvre_psd | switch_probability | measurement_scale | "
         "theta | alpha | n_scale | RMS (m) | ticks | covariance_scale | max_coast_s | max_sigma_m | coasting ticks "
         "beyond 3 sigma |\n"
@@ -149,16 +150,11 @@ class TuneStage final : public StageOf<TuningGrid> {
         tuned.covariance_scale = cov_scale;
         const CoastBounds coast = choose_coast_bounds(study_coasting(tuned, all), 0.01, grid_.required_sigma_m);
         const std::string name = std::string(rf ? "rf" : "kf") + (ca ? "_ca" : imm ? "_imm" : "");
-        j[name] = {{"motion_model", model_name},
-                   {"measurement_scale", b.measurement_scale},
-                   {"covariance_scale", cov_scale},
-                   {"rms", b.rms},
-                   {"ticks_estimated", b.ticks_estimated},
-                   {"grid_points", r.points.size()},
-                   {"max_coast_s", coast.max_coast_s},
-                   {"max_sigma_m", coast.max_sigma_m},
-                   {"coast_sigma_p99", coast.sigma_p99},
-                   {"coast_ticks_studied", coast.ticks},
+        j[name] = {{"motion_model", model_name},           {"measurement_scale", b.measurement_scale},
+                   {"covariance_scale", cov_scale},        {"rms", b.rms},
+                   {"ticks_estimated", b.ticks_estimated}, {"grid_points", r.points.size()},
+                   {"max_coast_s", coast.max_coast_s},     {"max_sigma_m", coast.max_sigma_m},
+                   {"coast_sigma_p99", coast.sigma_p99},   {"coast_ticks_studied", coast.ticks},
                    {"coast_beyond_3sigma", coast.beyond}};
         j[name][ca ? "jerk_psd" : "accel_psd"] = ca ? b.jerk_psd : b.accel_psd;
         if (imm) {
@@ -180,14 +176,14 @@ class TuneStage final : public StageOf<TuningGrid> {
                  : fmt::format("| KF | {} | {} | {} | - | - | - | {:.5f} | {} | {:.3g} | {} |\n", model_name, psd,
                                b.measurement_scale, b.rms, b.ticks_estimated, cov_scale, coast_md);
         spdlog::warn(
-            "filters.tune: best {} ({}): {} {}{}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid points); "
+            "filters.tune: best {} ({}): {} {}{}, measurement_scale {}{} -> RMS {:.5f} m over {} ticks ({} grid "
+            "points); "
             "covariance_scale {:.3g}; coasting: max_coast_s {:.3f}, max_sigma_m {:.4f} (p99 {:.4f}; {} of {} coasting "
             "ticks beyond 3 sigma)",
             name, model_name, ca ? "jerk_psd" : "accel_psd", ca ? b.jerk_psd : b.accel_psd,
             imm ? fmt::format(", manoeuvre_psd {}, switch_probability {}", b.manoeuvre_psd, b.switch_probability) : "",
-            b.measurement_scale,
-            rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "", b.rms,
-            b.ticks_estimated, r.points.size(), cov_scale, coast.max_coast_s, coast.max_sigma_m, coast.sigma_p99,
+            b.measurement_scale, rf ? fmt::format(", theta {}, alpha {}, n_scale {}", b.theta, b.alpha, b.n_scale) : "",
+            b.rms, b.ticks_estimated, r.points.size(), cov_scale, coast.max_coast_s, coast.max_sigma_m, coast.sigma_p99,
             coast.beyond, coast.ticks);
       }
     }

@@ -24,7 +24,7 @@ IncidenceFit fit_incidence_exponent(std::span<const TuningSample> samples) {
     const Eigen::Vector3d u = s.measurement.normalized();
     const double cos_i = std::abs(u.dot(s.up.normalized()));
     if (!(cos_i > 0.1)) continue;
-    const double ea = (s.measurement - s.true_frame_truth).dot(u);
+    const double ea = (s.measurement - s.truth).dot(u);
     x.emplace_back(1.0, std::log(s.measurement.z()), -std::log(cos_i));
     e2.push_back(ea * ea + 1e-8);
     const double deg = std::acos(std::min(cos_i, 1.0)) * 180.0 / std::numbers::pi;
@@ -104,7 +104,7 @@ double consistent_covariance_scale(const TrackFilterConfig& config, std::span<co
     const Eigen::Matrix3d D = o.P_spread.topLeftCorner<3, 3>();
     const Eigen::Matrix3d A = o.P.topLeftCorner<3, 3>() - D;
     if (Eigen::LLT<Eigen::Matrix3d>(A).info() != Eigen::Success) continue;
-    errors.push_back(o.x.head<3>() - s.true_frame_truth);
+    errors.push_back(o.x.head<3>() - s.truth);
     parts.push_back(A);
     spreads.push_back(D);
     spread = spread || !D.isZero(0.0);
@@ -164,7 +164,7 @@ CoastStudy study_coasting(const TrackFilterConfig& config, std::span<const Tunin
       const Eigen::Matrix3d P = out.P.topLeftCorner<3, 3>();
       const auto d = static_cast<std::size_t>(since - 1);
       ++st.ticks[d];
-      st.beyond[d] += beyond_three_sigma(out.x.head<3>() - s.true_frame_truth, P);
+      st.beyond[d] += beyond_three_sigma(out.x.head<3>() - s.truth, P);
       const double l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(P, Eigen::EigenvaluesOnly).eigenvalues()(2);
       st.sigmas[d].push_back(std::sqrt(std::max(l, 0.0)));
     }
@@ -194,7 +194,8 @@ CoastBounds choose_coast_bounds(const CoastStudy& study, double max_exceed_rate,
                   study.sigmas[static_cast<std::size_t>(d)].end());
   double p99 = 0.0;
   if (!sigmas.empty()) {  // nearest rank
-    const auto q = sigmas.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.99 * static_cast<double>(sigmas.size())) - 1);
+    const auto q =
+        sigmas.begin() + static_cast<std::ptrdiff_t>(std::ceil(0.99 * static_cast<double>(sigmas.size())) - 1);
     std::nth_element(sigmas.begin(), q, sigmas.end());
     p99 = *q;
   }

@@ -18,9 +18,10 @@
 //                RF: the IMM's modes are that filter)
 // (the RF axes are ignored for the KF, the jerk_psd axis for constant velocity and the IMM, and
 // the accel_psd axis for constant acceleration). Ties keep the first point in grid order.
-// Then the covariance the tuned filter reports is calibrated: over the same ticks, with the truth
-// in the camera's true frame (so that the rig's own errors, which the rig's uncertainty accounts
-// for, do not enter), NEES_k = e_k^T P_k^-1 e_k (P_k the 3 x 3 position block), and
+// The truth is in the camera's true frame throughout (TuningSample::truth), so that the rig's own
+// errors, which the rig's uncertainty accounts for, enter neither the score nor what follows.
+// Then the covariance the tuned filter reports is calibrated: over the same ticks, NEES_k = e_k^T P_k^-1 e_k (P_k the 3
+// x 3 position block), and
 //     covariance_scale = q95(NEES_k) / 7.81473  (q95: the 95th percentile, nearest rank; 7.81473
 //                        the 95% point of chi-square with 3 dof),
 // so that 95% of the ticks are within the 95% bound with the scaled covariance, as they are for
@@ -35,7 +36,7 @@
 // max_coast + 1 ticks (every measurement removed) in every `period` ticks, at `offsets` phases
 // spread over the period (so that gaps start everywhere along the path), and on every coasting
 // tick (a valid estimate without a measurement, d ticks after the last one; natural gaps count
-// too) the error against the truth in the camera's true frame is tested against three sigma on
+// too) the error against the truth is tested against three sigma on
 // each axis (beyond_three_sigma, rgbdflow/chi_square.hpp). Then
 //     D = the largest d such that, over every coasting tick with d' <= D, at most
 //         max_exceed_rate (1%) are beyond three sigma;
@@ -65,8 +66,7 @@ struct TuningSample {
   bool measured = false;
   Eigen::Vector3d measurement = Eigen::Vector3d::Zero();
   bool has_truth = false;
-  Eigen::Vector3d truth = Eigen::Vector3d::Zero();             // moved into the camera frame with the rig
-  Eigen::Vector3d true_frame_truth = Eigen::Vector3d::Zero();  // with the camera's true pose
+  Eigen::Vector3d truth = Eigen::Vector3d::Zero();  // in the camera frame, through the camera's true pose
   // The world's vertical in this camera's frame (zero: unknown). The procedure's filter takes it
   // on every tick (TrackFilter::set_up), so each camera's ticks use that camera's vertical.
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
@@ -77,9 +77,9 @@ struct TuningGrid {
   std::vector<double> accel_psd{0.01, 0.03, 0.1, 0.3, 1.0, 3.0};       // m^2/s^3, constant velocity
   std::vector<double> jerk_psd{0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0};  // m^2/s^5, constant acceleration
   std::vector<double> measurement_scale{0.25, 0.5, 1.0, 2.0, 4.0};
-  std::vector<double> theta{0.3, 0.5, 0.8};    // RF only
-  std::vector<double> alpha{0.05, 0.1, 0.2};   // RF only
-  std::vector<double> n_scale{0.5, 1.0, 2.0};  // RF only
+  std::vector<double> theta{0.3, 0.5, 0.8};                             // RF only
+  std::vector<double> alpha{0.05, 0.1, 0.2};                            // RF only
+  std::vector<double> n_scale{0.5, 1.0, 2.0};                           // RF only
   std::vector<double> manoeuvre_psd{0.3, 1.0, 3.0, 10.0, 30.0, 100.0};  // m^2/s^3, IMM
   std::vector<double> switch_probability{0.01, 0.03, 0.1};              // per tick, IMM
   // Not an axis: the accuracy reported ticks must have, which caps max_sigma_m (m; 2 cm, the
@@ -113,8 +113,8 @@ struct TuningResult {
 // given the depth's share (the model's own z^2 stays as it is). 0 when fewer than 30 ticks
 // qualify or the design is singular.
 struct IncidenceFit {
-  double exponent = 0.0;          // k
-  double depth_exponent = 0.0;    // b / 2, for the report (the model keeps 2)
+  double exponent = 0.0;        // k
+  double depth_exponent = 0.0;  // b / 2, for the report (the model keeps 2)
   std::size_t ticks = 0;
   double min_deg = 0, max_deg = 0;  // the incidence range seen
 };

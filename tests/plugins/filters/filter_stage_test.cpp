@@ -84,7 +84,8 @@ TEST(FilterNoneStage, DepthModelAlongAnOffAxisRay) {
 // axis is seen at cos i = 0.5: sigma_axial = 1.425e-3 z^2 / 0.5^k; one on the axis at cos i = 0,
 // floored at 0.1. k = 0 leaves the depth model as it was.
 TEST(FilterNoneStage, AxialSigmaGrowsWithTheMarkersIncidence) {
-  const auto level = make_rig(R"({"name": "t", "cameras": [{"id": "k0", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240},
+  const auto level =
+      make_rig(R"({"name": "t", "cameras": [{"id": "k0", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240},
       "camera_to_world": {"R": [[1,0,0],[0,0,1],[0,-1,0]], "T": [0,0,1]}}]})");
   for (double k : {0.0, 1.0, 2.0}) {
     StageRunner r(plugin_registry(kLib), "filters.none", {{"sigma_floor", 0.0}, {"incidence_exponent", k}}, level, 0);

@@ -10,8 +10,8 @@
 
 #include <rgbdflow/chi_square.hpp>
 
-#include <Eigen/LU>
 #include <gtest/gtest.h>
+#include <Eigen/LU>
 
 #include <cmath>
 #include <numbers>
@@ -259,7 +259,7 @@ TEST(TrackFilterImm, CovarianceScaleWithTheSpreadPutsNinetyFivePercentWithinTheB
     s.measured = k % 50 < 45;
     s.measurement = p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     s.has_truth = true;
-    s.truth = s.true_frame_truth = p;
+    s.truth = p;
     seq.push_back(s);
     v += kDt * manoeuvre_acceleration(k % 240);
     p += kDt * v;
@@ -276,7 +276,7 @@ TEST(TrackFilterImm, CovarianceScaleWithTheSpreadPutsNinetyFivePercentWithinTheB
       const TrackOutput& o = f.step(t.measured ? &t.measurement : nullptr);
       if (!o.valid) continue;
       ++n;
-      const Eigen::Vector3d e = o.x.head<3>() - t.true_frame_truth;
+      const Eigen::Vector3d e = o.x.head<3>() - t.truth;
       within += e.dot(o.P.topLeftCorner<3, 3>().llt().solve(e)) <= kChi2Dof3P95;
     }
     return std::pair<std::size_t, std::size_t>(within, n);

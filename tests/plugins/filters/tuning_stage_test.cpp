@@ -25,7 +25,7 @@ std::vector<TuningSample> cv_sequence(double q, double sigma, int n, unsigned se
   std::vector<TuningSample> s(n);
   for (int k = 0; k < n; ++k) {
     s[k].has_truth = true;
-    s[k].truth = s[k].true_frame_truth = p;
+    s[k].truth = p;
     s[k].measured = (k % 100) < 90;  // gaps of 10 ticks
     s[k].measurement = p + sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
     for (int i = 0; i < 3; ++i) {
@@ -195,10 +195,11 @@ TEST(CoastBounds, ConsistentCoastingKeepsTheWholeGapABiasedOneNone) {
     // on about 600 gaps, and the first ten durations also in the natural gaps.
     EXPECT_GE(st.ticks[d], 550u) << d + 1;
     ASSERT_EQ(st.sigmas[d].size(), st.ticks[d]);
-    if (d > 0)
+    if (d > 0) {
       EXPECT_GT(*std::max_element(st.sigmas[d].begin(), st.sigmas[d].end()),
                 *std::max_element(st.sigmas[d - 1].begin(), st.sigmas[d - 1].end()))
           << "the prediction's sigma grows";
+    }
     ticks += st.ticks[d];
     beyond += st.beyond[d];
   }
@@ -217,7 +218,7 @@ TEST(CoastBounds, ConsistentCoastingKeepsTheWholeGapABiasedOneNone) {
   const CoastStudy small = study_coasting(shrunk, seq, 100, 10);
   EXPECT_GT(small.beyond[0], small.ticks[0] / 20);
   EXPECT_EQ(choose_coast_bounds(small).max_coast_ticks, 0);
-  for (auto& s : seq) s.true_frame_truth += Eigen::Vector3d(0.05, 0, 0);
+  for (auto& s : seq) s.truth += Eigen::Vector3d(0.05, 0, 0);
   const CoastStudy biased = study_coasting(c, seq, 100, 10);
   EXPECT_GT(biased.beyond[0], biased.ticks[0] / 2);
   EXPECT_EQ(choose_coast_bounds(biased).max_coast_ticks, 0);
@@ -268,8 +269,8 @@ TEST(Tuning, IncidenceFitRecoversTheExponentOfAKnownNoiseModel) {
     TuningSample s;
     s.measured = s.has_truth = true;
     s.up = Eigen::Vector3d(0, -1, 0);
-    s.true_frame_truth = s.truth = u * (z / u.z());
-    s.measurement = s.true_frame_truth + 1.425e-3 * z * z * std::pow(cos_i, -1.2) * unit(rng) * u;
+    s.truth = u * (z / u.z());
+    s.measurement = s.truth + 1.425e-3 * z * z * std::pow(cos_i, -1.2) * unit(rng) * u;
     seq.push_back(s);
   }
   const IncidenceFit fit = fit_incidence_exponent(seq);
