@@ -38,12 +38,19 @@ struct Consistency {
   std::vector<std::vector<std::pair<double, double>>> coast_runs;  // (coast_s, sigma) per tick
 };
 
+// The comma-separated fields of a trajectory.csv line.
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream ls(line);
+  for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+  return f;
+}
+
 Consistency consistency_of(const fs::path& trajectory_csv) {
   std::ifstream in(trajectory_csv);
   std::string line;
   std::getline(in, line);
-  std::vector<std::string> header;
-  for (std::stringstream h(line); std::getline(h, line, ',');) header.push_back(line);
+  const std::vector<std::string> header = csv_fields(line);
   const auto col = [&](const std::string& name) {
     const auto it = std::find(header.begin(), header.end(), name);
     if (it == header.end()) throw std::runtime_error("trajectory.csv has no column " + name);
@@ -55,8 +62,7 @@ Consistency consistency_of(const fs::path& trajectory_csv) {
   Consistency c;
   bool in_coast = false;
   while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    for (std::stringstream r(line); std::getline(r, line, ',');) f.push_back(line);
+    const std::vector<std::string> f = csv_fields(line);
     if (f.size() != header.size())
       throw std::runtime_error("trajectory.csv: a row of " + std::to_string(f.size()) + " fields, the header has " +
                                std::to_string(header.size()));
@@ -255,9 +261,7 @@ TEST_F(E2E, FusedTrackGoesOnWhileOneCameraStopsFor100Ticks) {
   double sum_sq = 0;
   int after = 0, valid_during = 0;
   while (std::getline(csv, line)) {
-    std::vector<std::string> f;
-    std::stringstream ls(line);
-    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    const std::vector<std::string> f = csv_fields(line);
     const int tick = std::stoi(f[0]);
     if (tick >= 300 && tick < 400 && f[5] == "1") ++valid_during;
     if (tick >= 400) {
