@@ -96,6 +96,11 @@ inline Eigen::Matrix3d extrinsic_point_covariance(const CameraSpec& camera, cons
   return J * camera.camera_to_world_covariance * J.transpose();
 }
 
+// The world's vertical (its z axis) in the camera's frame, through the calibrated extrinsics.
+inline Eigen::Vector3d world_up_in_camera(const CameraSpec& camera) {
+  return camera.camera_to_world.R.transpose() * Eigen::Vector3d::UnitZ();
+}
+
 struct RGBDFLOW_API Rig {
   std::string name;
   std::filesystem::path file;  // where it was read from ("" when built in code)

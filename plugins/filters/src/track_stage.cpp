@@ -2,6 +2,7 @@
 #include "track_stage.hpp"
 
 #include <rgbdflow/filters/robust_hinf_filter.hpp>
+#include <rgbdflow/rig.hpp>
 
 #include <spdlog/spdlog.h>
 
@@ -90,8 +91,7 @@ void TrackStage::configure(const TrackStageOptions& options, const StageContext&
   c.kind = kind_;
   c.dt = 1.0 / options.fps;
   if (ctx.camera >= 0 && ctx.camera_spec().ir.fx > 0) c.focal_px = ctx.camera_spec().ir.fx;
-  // The world's vertical in this camera's frame, from the rig's calibrated pose.
-  if (ctx.camera >= 0) c.up = ctx.camera_spec().camera_to_world.R.transpose() * Eigen::Vector3d::UnitZ();
+  if (ctx.camera >= 0) c.up = world_up_in_camera(ctx.camera_spec());
   filter_ = std::make_unique<TrackFilter>(c);
   K_ = ctx.camera >= 0 ? ctx.camera_spec().correction.residual_covariance : Eigen::Matrix3d::Zero();
 }

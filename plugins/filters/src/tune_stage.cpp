@@ -29,6 +29,7 @@
 #include <rgbdflow/messages.hpp>
 #include <rgbdflow/output_file.hpp>
 #include <rgbdflow/plugin.hpp>
+#include <rgbdflow/rig.hpp>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -87,7 +88,7 @@ class TuneStage final : public StageOf<TuningGrid> {
         s.has_truth = true;
         s.truth = rig_->cameras[c].sim.true_camera_to_world.inverse().apply(pose->truth->position);
       }
-      s.up = rig_->cameras[c].camera_to_world.R.transpose() * Eigen::Vector3d::UnitZ();
+      s.up = world_up_in_camera(rig_->cameras[c]);
       sequences_[c].push_back(s);
     }
   }
