@@ -8,7 +8,7 @@
   <version>0.1.0</version>
   <description>Messages published by rgbdflow's Cyclone DDS stages (per-camera track estimates)</description>
   <maintainer email="rgbdflow@localhost">rgbdflow</maintainer>
-  <license>same as the rgbdflow repository</license>
+  <license file="../../../../LICENSE">Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
