@@ -192,13 +192,13 @@ BENCHMARK(BM_MarkersMorphologyExOpen)->Unit(benchmark::kMillisecond);
 void BM_MarkersBlobs(benchmark::State& st) {
   BaselineMarkers m = filtered_mask();
   const int n = m.components();
-  for (auto _ : st) m.blobs(n);
+  for (auto _ : st) m.blobs(n, marker_frame().xyz);
 }
 BENCHMARK(BM_MarkersBlobs)->Unit(benchmark::kMillisecond);
 
 void BM_MarkersPose(benchmark::State& st) {
   BaselineMarkers m = filtered_mask();
-  m.blobs(m.components());
+  m.blobs(m.components(), marker_frame().xyz);
   for (auto _ : st) {
     // detect_from_blobs reads the accepted blobs and leaves them as they were.
     benchmark::DoNotOptimize(m.pose(marker_frame().xyz).pose.valid);

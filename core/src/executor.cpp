@@ -234,7 +234,7 @@ struct Executor::Impl {
       StageContext ctx;
       ctx.node_id = n->spec->id;
       ctx.rig = graph.rig;
-      ctx.camera = n->spec->camera.index_or(-1);
+      ctx.camera = n->spec->camera.index_or(n->spec->rig_camera);
       ctx.graph_dir = n->spec->graph_dir;
       ctx.output_dir = options.output_dir;
       ctx.max_ticks = limit.value_or(0);

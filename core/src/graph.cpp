@@ -64,7 +64,7 @@ namespace {
 
 const std::vector<std::string> kTopLevelKeys = {"description", "extends", "rig",   "cameras",    "frames",
                                                 "in_flight",   "nodes",   "edges", "per_camera", "set"};
-const std::vector<std::string> kNodeKeys = {"id", "stage", "params", "on_error", "remove"};
+const std::vector<std::string> kNodeKeys = {"id", "stage", "params", "on_error", "camera", "remove"};
 
 std::string did_you_mean(const std::string& name, const std::vector<std::string>& candidates) {
   const std::string n = nearest_name(name, candidates);
@@ -226,6 +226,18 @@ struct Loader {
         problem(label, ptr + "/on_error", "= " + short_dump(n["on_error"]) + ". Expected \"cancel\" or \"drop_tick\"");
       else
         spec.on_error = n["on_error"];
+    }
+    if (n.contains("camera")) {
+      if (spec.per_camera)
+        problem(label, ptr + "/camera",
+                "a per-camera node runs on each camera of the rig; \"camera\" names the camera of a node outside "
+                "per_camera");
+      else if (!n["camera"].is_string() || n["camera"].get<std::string>().empty())
+        problem(label, ptr + "/camera", "expected the id of a rig camera (a string), got " + short_dump(n["camera"]));
+      else {
+        spec.camera = n["camera"];
+        spec.camera_origin = {label, ptr + "/camera"};
+      }
     }
   }
 
@@ -691,6 +703,8 @@ std::vector<NodeInstance> expand_per_camera(const std::vector<NodeSpec>& specs, 
       n.camera = camera;
       n.stage = spec.stage;
       n.on_error = spec.on_error;
+      n.named_camera = spec.camera;
+      n.camera_origin = spec.camera_origin;
       n.origin = spec.origin;
       n.graph_dir = fs::absolute(spec.origin.file).parent_path();
       in.params = substitute_cameras(spec.params, ids);
@@ -842,6 +856,42 @@ std::vector<GraphNode> resolve_nodes(std::vector<NodeInstance> instances, const 
     nodes.push_back(std::move(node));
   }
   return nodes;
+}
+
+void assign_node_cameras(std::vector<GraphNode>& nodes, const Rig& rig, bool rig_reported,
+                         std::vector<Problem>& problems) {
+  std::vector<std::string> ids;
+  for (const auto& c : rig.cameras) ids.push_back(c.id);
+  for (GraphNode& n : nodes) {
+    if (!n.camera.is_none()) continue;
+    n.rig_camera = -1;
+    if (!n.named_camera.empty()) {
+      const auto it = std::find(ids.begin(), ids.end(), n.named_camera);
+      if (it != ids.end()) {
+        n.rig_camera = static_cast<int>(it - ids.begin());
+      } else if (!rig_reported) {
+        problems.push_back({n.camera_origin.file, n.camera_origin.pointer,
+                            fmt::format("node '{}' names camera '{}', which the rig does not have{}", n.id,
+                                        n.named_camera, did_you_mean(n.named_camera, ids))});
+      }
+      continue;
+    }
+    if (rig.cameras.size() == 1) {
+      n.rig_camera = 0;
+      continue;
+    }
+    if (!n.info || !n.info->needs_camera || rig_reported) continue;
+    if (rig.cameras.empty())
+      problems.push_back({n.origin.file, n.origin.pointer,
+                          fmt::format("node '{}' ({}) works on a camera of the rig, but the graph names no rig", n.id,
+                                      n.stage)});
+    else
+      problems.push_back(
+          {n.origin.file, n.origin.pointer + "/camera",
+           fmt::format("node '{}' ({}) works on one camera, and the rig has {}: name one (\"camera\": one of {}) or "
+                       "put the node under per_camera",
+                       n.id, n.stage, rig.cameras.size(), fmt::join(ids, ", "))});
+  }
 }
 
 void check_overrides_used(const std::vector<Override>& overrides, const std::vector<GraphNode>& nodes,
@@ -1147,6 +1197,7 @@ Graph build_graph(GraphDocument doc, const Registry& registry) {
   for (auto& o : overrides) o.value = detail::substitute_cameras(o.value, ids);  // --set sim.cameras='${cameras}'
   g.nodes = detail::resolve_nodes(detail::expand_per_camera(doc.nodes, *rig, &g.cameras), overrides, registry, *rig,
                                   problems);
+  detail::assign_node_cameras(g.nodes, *rig, doc.rig && rig->cameras.empty(), problems);
   // A rig that did not load (reported above) expands no per-camera node: overrides of those
   // nodes are not reported again as naming no node.
   std::vector<detail::Override> checked = overrides;

@@ -108,6 +108,14 @@ RGBDFLOW_API std::vector<GraphNode> resolve_nodes(std::vector<NodeInstance> inst
                                                   const std::vector<Override>& overrides, const Registry& registry,
                                                   const Rig& rig, std::vector<Problem>& problems);
 
+// 6b. The rig camera of each node that is not per camera (GraphNode::rig_camera): the one its
+//     "camera" names, else the rig's only camera, else none. Problems: a "camera" that is not in
+//     the rig (with the nearest id); a node whose stage needs a camera (StageInfo::needs_camera)
+//     and has none: the rig has several cameras and the node names none, or the graph has no rig
+//     (not reported again when `rig_reported`: the rig's own problem was).
+RGBDFLOW_API void assign_node_cameras(std::vector<GraphNode>& nodes, const Rig& rig, bool rig_reported,
+                                      std::vector<Problem>& problems);
+
 // 7. Problems: each override that names no node of the graph (by template or expanded id).
 RGBDFLOW_API void check_overrides_used(const std::vector<Override>& overrides, const std::vector<GraphNode>& nodes,
                                        std::vector<Problem>& problems);

@@ -204,6 +204,7 @@ void PoseMeasurement::write_payload(BinaryWriter& w) const {
     w.put_matrix(m.centroid);
     w.put<double>(m.area);
     put_vec3(w, m.point);
+    w.put<double>(m.hole_fraction);
   }
   put_truth(w, truth);
 }
@@ -220,6 +221,7 @@ std::shared_ptr<Message> PoseMeasurement::read_payload(BinaryReader& r) {
     m.centroid = r.get_matrix<Eigen::Vector2d>();
     m.area = r.get<double>();
     m.point = get_vec3(r);
+    m.hole_fraction = r.get<double>();
   }
   p->truth = get_truth(r);
   return p;
@@ -343,6 +345,7 @@ nlohmann::json PoseMeasurement::fields() const {
     j[k + "u"] = m.centroid.x();
     j[k + "v"] = m.centroid.y();
     j[k + "area"] = m.area;
+    j[k + "holes"] = m.hole_fraction;
     put3(j, k, m.point);
   }
   put_truth_fields(j, truth);

@@ -121,6 +121,7 @@ json StageInfo::to_json() const {
   return {{"name", name},
           {"summary", summary},
           {"stateful", is_stateful},
+          {"needs_camera", needs_camera},
           {"source", is_source()},
           {"inputs", ports(inputs, true)},
           {"outputs", ports(outputs, false)},
@@ -155,7 +156,7 @@ bool StageContext::output_read_whole(const port_detail::Handle& port) const {
 
 const CameraSpec& StageContext::camera_spec() const {
   if (camera < 0 || !rig || static_cast<std::size_t>(camera) >= rig->cameras.size())
-    throw std::logic_error(fmt::format("node '{}' is not a per-camera node", node_id));
+    throw std::logic_error(fmt::format("node '{}' has no camera of the rig (not per camera, names none, and the rig does not have exactly one)", node_id));
   return rig->cameras[static_cast<std::size_t>(camera)];
 }
 

@@ -55,10 +55,12 @@ DepthPipelineCuda::DepthPipelineCuda(const CameraSpec& camera, const depth::Dept
   const depth::DepthLut lut = depth::DepthLut::for_camera(camera, options.lut);
   const depth::RayTable rays(grid_);
   const depth::ColourRegistration registration(grid_, camera.rgb, camera.ir_to_rgb, camera.depth_registered,
-                                               options.colour_hole_fill);
+                                               options.colour_hole_fill,
+                                               static_cast<float>(options.colour_fallback_depth));
   if (options.temporal_filter) coeff_ = depth::KalmanCoefficients::from(options.filter);
   identity_ = registration.identity();
   hole_fill_ = registration.hole_fill();
+  fallback_depth_ = registration.fallback_depth();
   std::memcpy(R_, registration.rotation(), sizeof R_);
   std::memcpy(T_, registration.translation(), sizeof T_);
   fx_ = registration.rgb_fx();
@@ -177,6 +179,7 @@ void DepthPipelineCuda::launch() {
   a.rgb_h = rgb_h_;
   a.identity = identity_;
   a.hole_fill = hole_fill_;
+  a.fallback_depth = fallback_depth_;
   a.depth_out = d_depth_;
   a.xyz_out = d_xyz_;
   a.colour_out = d_colour_out_;

@@ -59,7 +59,7 @@ __global__ void registration_kernel(DepthKernelArgs a) {
     else if (u + k < a.w && row[u + k] > 0.0f)
       z = row[u + k];
   }
-  z = z > 0.0f ? z : 0.0f;
+  z = z > 0.0f ? z : a.fallback_depth;
   int index;
   if (a.identity) {  // identity_row
     index = z > 0.0f ? i : -1;

@@ -33,6 +33,7 @@ struct DepthKernelArgs {
   int rgb_w = 0, rgb_h = 0;
   bool identity = false;               // depth already on the colour grid
   int hole_fill = 0;                   // registration hole fill, px along a row
+  float fallback_depth = 0.0f;         // registration depth of the holes the fill leaves, m (0: none)
   float* depth_out = nullptr;          // w x h
   float* xyz_out = nullptr;            // w x h x 3, may be null
   std::uint8_t* colour_out = nullptr;  // w x h x 3, may be null

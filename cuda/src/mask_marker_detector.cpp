@@ -31,8 +31,8 @@ const MarkerDetection& MaskMarkerDetector::detect(const cv::Mat& mask, const cv:
 
   cv::Mat labels = labels_(window_);
   const int n = cv::connectedComponentsWithStats(mask(window_), labels, stats_, centroids_, 8, CV_32S, cv::CCL_BBDT);
-  markers::accepted_blobs(options_.filter, n, labels, stats_, centroids_, window_.tl(), mask.size(), points_, hull_,
-                          r.blobs);
+  markers::accepted_blobs(markers::detector_filter(options_), n, labels, stats_, centroids_, window_.tl(), mask.size(), points_, hull_,
+                          r.blobs, xyz);
   return markers::detect_from_blobs(options_, labels_, xyz, scratch_, r);
 }
 

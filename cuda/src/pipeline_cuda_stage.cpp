@@ -6,7 +6,7 @@
 // Outputs: depth  DepthFrame  depth (m, 0 = invalid), xyz (camera frame), bgr on the depth grid
 //                             (host images, as depth.pipeline); valid = false when not delivered
 // Params:  as depth.pipeline: validity, min_depth, max_depth, correction, temporal_filter,
-//          registration, colour_hole_fill, q_abs, q_rel, gate_sigma, sigma_coeff, noise_model
+//          registration, colour_hole_fill, colour_fallback_depth, q_abs, q_rel, gate_sigma, sigma_coeff, noise_model
 // Example: {"id": "depth_${camera}", "stage": "depth.pipeline_cuda"}
 // Throws at configure when there is no CUDA device ("...; use depth.pipeline"), and with an
 // InputError naming the rig file, the camera and its distortion's JSON pointer when the camera

@@ -57,3 +57,11 @@ rgbdflow_add_test(rgbdflow_e2e_hostile_tests SOURCES hostile_input_test.cpp LIBS
 target_compile_definitions(rgbdflow_e2e_hostile_tests PRIVATE RGBDFLOW_CLI="$<TARGET_FILE:rgbdflow>"
   RGBDFLOW_PLUGIN_DIR="${RGBDFLOW_PLUGIN_BUILD_DIR}")
 add_dependencies(rgbdflow_e2e_hostile_tests rgbdflow)
+
+# Real Kinect frames (data/tum_fr1_xyz) through the CLI, against the obvious OpenCV pipeline.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+rgbdflow_add_test(rgbdflow_e2e_real_data_tests SOURCES real_data_test.cpp
+  LIBS nlohmann_json::nlohmann_json Eigen3::Eigen rgbdflow::core opencv_core opencv_imgproc opencv_imgcodecs
+       opencv_calib3d)
+target_compile_definitions(rgbdflow_e2e_real_data_tests PRIVATE RGBDFLOW_CLI="$<TARGET_FILE:rgbdflow>")
+add_dependencies(rgbdflow_e2e_real_data_tests rgbdflow)

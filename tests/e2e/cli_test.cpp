@@ -196,6 +196,26 @@ TEST_F(E2E, FiveKinectDefaultRunMeetsTheAccuracyTarget) {
 
 // The flying path (graphs/tuning.json's procedure never saw it) with its full occlusions: the
 // same checks, and the occlusions do make the track coast and then lose it.
+TEST_F(E2E, LabFailureModesCostAtMostHalfMoreErrorAndNoCameraLatchesOntoADistractor) {
+  // The main job renders depth holes, distractors (a marker-sized square of tape a few cm beside
+  // the path among them), colour variation and blur; the same seed with them off is the reference.
+  const fs::path on = out_ / "on", off = out_ / "off";
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --set trajectory.plots=false --out '" + on.string() + "'").code, 0);
+  ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --set trajectory.plots=false --set sim.depth_holes=false --set "
+                     "sim.distractors=false --set sim.colour_variation=false --set sim.motion_blur=false --out '" +
+                     off.string() + "'")
+                .code,
+            0);
+  const json a = accuracy(on, "rf")["results"], b = accuracy(off, "rf")["results"];
+  const double rms_on = a["fused"]["rms_overall"], rms_off = b["fused"]["rms_overall"];
+  EXPECT_LE(rms_on, 1.5 * rms_off) << rms_on << " vs " << rms_off;
+  EXPECT_GT(rms_on, rms_off);  // the failure modes are rendered: they cost something
+  for (const auto& [id, r] : a.items()) {
+    EXPECT_LE(r["off_target_longest_run"].get<int>(), 1) << id;
+    EXPECT_EQ(r["off_target_ticks"].get<int>(), 0) << id;
+  }
+}
+
 TEST_F(E2E, FlyingPathCoastsThroughOcclusionsWithAnHonestCovariance) {
   const Result r = rgbdflow(
       "run graphs/five_kinect.json -q --set sim.motion=flying --set sim.seed=2 "
@@ -457,7 +477,8 @@ TEST_F(E2E, RecordingPlayedBackGivesTheSameResultsAsTheSimulator) {
   ASSERT_EQ(rgbdflow("run graphs/five_kinect.json -q --frames 60 --out '" + direct.string() + "'").code, 0);
   const Result r = rgbdflow(
       "run graphs/five_kinect.json -q --frames 60 --set sim.stage=capture.playback --set sim.seed=null "
-      "--set sim.motion=null --set 'sim.path=" +
+      "--set sim.motion=null --set sim.depth_holes=null --set sim.distractors=null --set sim.colour_variation=null "
+      "--set sim.motion_blur=null --set 'sim.path=" +
       (rec / "recording").string() + "' --out '" + played.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"fused.tum", "ground_truth.tum", "accuracy_rf.json", "accuracy_raw.json"})

@@ -47,6 +47,8 @@ struct NodeSpec {
   nlohmann::json params = nlohmann::json::object();
   std::string on_error = "cancel";  // or "drop_tick"
   bool per_camera = false;
+  std::string camera;                           // "camera": the rig camera of a node outside per_camera
+  Origin camera_origin;                         // where "camera" was set
   Origin origin;                                // the node object that defined it
   Origin stage_origin;                          // where its stage was last set
   std::map<std::string, Origin> param_origins;  // per top-level parameter
@@ -122,6 +124,11 @@ struct GraphNode {
   const StageInfo* info = nullptr;
   nlohmann::json params;  // validated, defaults filled, input paths absolute
   CameraScope camera;     // one(i) for camera i's copy of a per-camera node, else none()
+  // The rig camera a node that is not per camera runs with (StageContext::camera): the one it
+  // names, or the rig's only camera; -1 when neither (a stage that needs a camera is then refused).
+  int rig_camera = -1;
+  std::string named_camera;  // its "camera" as written (empty: none)
+  Origin camera_origin;
   std::string on_error = "cancel";
   Origin origin;
   StageIO::Layout layout;

@@ -107,6 +107,7 @@ struct Marker {
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();  // pixel, depth grid (paper eq. 15)
   double area = 0.0;                                   // pixels (m00)
   Eigen::Vector3d point = Eigen::Vector3d::Zero();     // camera frame, metres
+  double hole_fraction = 0.0;  // share of the blob's pixels without depth (0..1), its point made without them
 };
 
 // The robot pose measured by one camera from its markers (camera frame).
@@ -117,6 +118,13 @@ struct RGBDFLOW_API PoseMeasurement final : MessageOf<PoseMeasurement> {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // columns: heading, left, up axes
   std::vector<Marker> markers;                             // [0] front when valid
   std::shared_ptr<const GroundTruth> truth;
+
+  // The markers' mean share of pixels without depth (0 without markers).
+  double hole_fraction() const {
+    double h = 0.0;
+    for (const Marker& m : markers) h += m.hole_fraction;
+    return markers.empty() ? 0.0 : h / static_cast<double>(markers.size());
+  }
 
   void write_payload(BinaryWriter& w) const override;
   static std::shared_ptr<Message> read_payload(BinaryReader& r);

@@ -21,7 +21,7 @@
 namespace rgbdflow {
 
 // Bump when Stage, StageIO, StageInfo, StageContext or a message type changes layout.
-inline constexpr std::uint32_t kAbiVersion = 2;
+inline constexpr std::uint32_t kAbiVersion = 3;
 
 using StageFactory = std::function<std::unique_ptr<Stage>()>;
 

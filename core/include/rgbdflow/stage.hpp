@@ -127,6 +127,9 @@ struct RGBDFLOW_API StageInfo {
   nlohmann::json params_schema = {
       {"type", "object"}, {"properties", nlohmann::json::object()}, {"additionalProperties", false}};
   bool is_stateful = false;
+  // The stage works on one camera of the rig (its intrinsics, lens, depth model): a node of it that
+  // is not per camera must name its camera ("camera") unless the rig has exactly one.
+  bool needs_camera = false;
   // Cross-parameter rules, checked by graph validation (`rgbdflow validate`) after the schema,
   // on the parameters with their defaults filled in. Empty when the stage has none.
   std::function<std::vector<ParamRuleViolation>(const nlohmann::json& params)> check_rules;
@@ -168,6 +171,10 @@ struct RGBDFLOW_API StageInfo {
     is_stateful = value;
     return *this;
   }
+  StageInfo& camera_required(bool value = true) {
+    needs_camera = value;
+    return *this;
+  }
   bool is_source() const { return inputs.empty(); }
   // Index of a port by name, or -1.
   int input_index(const std::string& port) const;
@@ -182,7 +189,9 @@ struct RGBDFLOW_API StageInfo {
 struct RGBDFLOW_API StageContext {
   std::string node_id;               // expanded node id, e.g. "rf_k2"
   std::shared_ptr<const Rig> rig;    // never null (an empty rig when the graph has none)
-  int camera = -1;                   // camera index for per-camera nodes, else -1
+  // The rig camera the node runs with: a per-camera node's camera; for a node that is not per
+  // camera, the one it names ("camera") or the rig's only camera; else -1.
+  int camera = -1;
   std::filesystem::path graph_dir;   // folder of the graph file
   std::filesystem::path output_dir;  // --out folder (created before configure)
   std::uint64_t max_ticks = 0;       // ticks requested for the run (0 = until the sources end)

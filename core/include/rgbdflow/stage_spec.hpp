@@ -255,6 +255,12 @@ class StageSpec {
     }
     return *this;
   }
+  // The stage works on one camera of the rig (ctx.camera_spec()): graph validation requires one
+  // for every node of it (per camera, named with "camera", or the rig's only camera).
+  StageSpec& needs_camera(bool value = true) {
+    if (info_) info_->needs_camera = value;
+    return *this;
+  }
   StageSpec& stateful(bool value = true) {
     if (info_) info_->is_stateful = value;
     return *this;

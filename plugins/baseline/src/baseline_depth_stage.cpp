@@ -48,6 +48,7 @@ class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
     s.output(depth_, "depth", "depth (m), xyz and colour on the depth grid");
     depth::declare_depth_chain_params(s);
     s.stateful();
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const depth::PipelineStageOptions& o, const StageContext& ctx) override {

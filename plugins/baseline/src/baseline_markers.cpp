@@ -21,7 +21,7 @@ const markers::MarkerDetection& BaselineMarkers::detect(const cv::Mat& bgr, cons
   threshold(bgr);
   open();
   close();
-  blobs(components());
+  blobs(components(), xyz);
   return pose(xyz);
 }
 
@@ -46,10 +46,10 @@ int BaselineMarkers::components() {
   return cv::connectedComponentsWithStats(mask_, labels_, stats_, centroids_, 8, CV_32S);
 }
 
-void BaselineMarkers::blobs(int n) {
+void BaselineMarkers::blobs(int n, const cv::Mat& xyz) {
   detection_.blobs.clear();
-  markers::accepted_blobs(options_.filter, n, labels_, stats_, centroids_, {0, 0}, labels_.size(), points_, hullpts_,
-                          detection_.blobs);
+  markers::accepted_blobs(markers::detector_filter(options_), n, labels_, stats_, centroids_, {0, 0}, labels_.size(), points_, hullpts_,
+                          detection_.blobs, xyz);
 }
 
 const markers::MarkerDetection& BaselineMarkers::pose(const cv::Mat& xyz) {

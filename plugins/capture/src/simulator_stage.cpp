@@ -65,6 +65,15 @@ void SimulatorStage::declare(StageSpec<SimulatorOptions>& s) {
       .describe("write (raw, true depth) calibration pairs of every camera to this file in the output folder");
   s.param("copy_frames", &O::copy_frames)
       .describe("copy every frame out of the simulator's buffers (measurement only)");
+  s.param("depth_holes", &O::depth_holes)
+      .describe(
+          "depth holes of a real Kinect: the IR image's invalid left band, dark surfaces and shiny marker tape "
+          "without return (besides shadows, grazing incidence and interference, always on)");
+  s.param("distractors", &O::distractors)
+      .describe("objects of the markers' colour in the room: a bin, a poster, floor tape, a marker-sized square");
+  s.param("colour_variation", &O::colour_variation)
+      .describe("marker colour that varies with light and viewing angle (highlights) and per-camera white balance");
+  s.param("motion_blur", &O::motion_blur).describe("the colour exposure (15 ms) blurs the moving robot");
 }
 
 void SimulatorStage::configure(const SimulatorOptions& options, const StageContext& ctx) {
@@ -73,6 +82,24 @@ void SimulatorStage::configure(const SimulatorOptions& options, const StageConte
     throw std::invalid_argument("capture.simulator needs a rig with cameras (set the graph's \"rig\")");
   sim::SimConfig cfg = options;
   cfg.scene.room_size = rig.room_size;
+  const sim::RealismConfig lab = sim::RealismConfig::lab();
+  cfg.realism = {};
+  if (options.depth_holes) {
+    cfg.realism.invalid_band_px = lab.invalid_band_px;
+    cfg.realism.dark_luminance = lab.dark_luminance;
+    cfg.realism.dark_hole_rate = lab.dark_hole_rate;
+    cfg.realism.marker_hole_rate = lab.marker_hole_rate;
+  }
+  cfg.realism.distractors = options.distractors;
+  if (options.colour_variation) {
+    cfg.realism.specular = lab.specular;
+    cfg.realism.specular_exponent = lab.specular_exponent;
+    cfg.realism.white_balance = lab.white_balance;
+  }
+  if (options.motion_blur) {
+    cfg.realism.exposure_s = lab.exposure_s;
+    cfg.realism.blur_samples = lab.blur_samples;
+  }
   cfg.lighting.off_intervals.clear();
   if (options.light_schedule) cfg.lighting.off_intervals = {{options.light_off_start_s, options.light_off_end_s}};
   for (std::size_t i = 0; i < options.dropout_list.size(); ++i) {

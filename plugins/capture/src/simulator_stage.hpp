@@ -30,6 +30,9 @@
 //                                        folder: (raw, true depth) pairs of every rig camera
 //          copy_frames     boolean, default false         copy each frame instead of handing out
 //                                        pooled buffers (for measurement)
+//          depth_holes, distractors, colour_variation, motion_blur   boolean, default false: a
+//                                        real lab's failure modes (sim::RealismConfig::lab();
+//                                        on in graphs/five_kinect.json)
 // Frames are emitted without copying: the simulator renders into a pool of frame sets, and a set
 // is rendered into again only once every message holding its images has been released (cv::Mat
 // reference counts back to 1), so emitted messages stay immutable.
@@ -59,6 +62,12 @@ struct SimulatorOptions : sim::SimConfig {
   double epoch_s = 0;                                     // shared capture clock (Unix s); 0: none
   std::string calibration_csv;                            // empty: none
   bool copy_frames = false;
+  // A real lab's failure modes (sim::RealismConfig), each a switch with RealismConfig::lab()'s
+  // values; off by default, on in the main job.
+  bool depth_holes = false;       // invalid band, dark surfaces and shiny markers without return
+  bool distractors = false;       // marker-coloured objects in the room
+  bool colour_variation = false;  // highlights on the markers, per-camera white balance
+  bool motion_blur = false;       // colour exposure over the robot's motion
 };
 
 class SimulatorStage final : public StageOf<SimulatorOptions> {

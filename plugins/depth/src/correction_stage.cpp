@@ -25,6 +25,7 @@ class CorrectionStage final : public StageOf<> {
     s.input(in_, "depth", "measured depth, m");
     s.output(out_, "depth", "corrected depth, m (0 = none)");
     s.stateful();  // serial: owns an image pool
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const NoOptions&, const StageContext& ctx) override {

@@ -105,16 +105,17 @@ inline void back_project_table_row(const RayTable& rays, int v, const float* z, 
 
 // One row of registration depth: a valid depth (> 0) is kept; a pixel without depth takes the
 // depth of the nearest valid pixel of the same row at most `radius` pixels away (the left one on
-// a tie), or stays 0 (negative and NaN depths count as none). Used only to look up colour for
-// small holes (IR interference, speckle dropouts): the colour camera still sees those surfaces,
-// and a neighbour's depth puts the lookup within a fraction of a pixel of the right colour pixel
-// (the parallax error is f_rgb |T| |1/z - 1/z'|). The CUDA twin (cuda/src/kernels.cu) searches
-// k = 1..radius per pixel, which selects the same neighbour.
-inline void hole_fill_row(const float* z, float* out, int n, int radius) {
+// a tie), else `fallback` (0: it stays 0; negative and NaN depths count as none). Used only to
+// look up colour for pixels without depth (IR interference, speckle, shadows, dark or shiny
+// surfaces, the invalid band): the colour camera still sees those surfaces, and a neighbour's
+// depth puts the lookup within a fraction of a pixel of the right colour pixel (the parallax
+// error is f_rgb |T| |1/z - 1/z'|); the fallback, a nominal depth, within a few pixels. The CUDA
+// twin (cuda/src/kernels.cu) searches k = 1..radius per pixel, which selects the same neighbour.
+inline void hole_fill_row(const float* z, float* out, int n, int radius, float fallback = 0.0f) {
   for (int i = 0; i < n; ++i) out[i] = z[i] > 0.0f ? z[i] : 0.0f;
   // Pass k fills what is still empty from distance k, left first: the nearest valid pixel,
   // left on a tie. Each pass is a branch-free select over the row (vectorised), with the few
-  // pixels within k of the row's ends done apart.
+  // pixels within k of the row's ends done apart; the last pass puts the fallback in the rest.
   for (int k = 1; k <= radius && k < n; ++k) {
     auto at = [z, n](int j) { return j >= 0 && j < n ? z[j] : 0.0f; };
     for (int i = 0; i < k; ++i) {
@@ -130,6 +131,8 @@ inline void hole_fill_row(const float* z, float* out, int n, int radius) {
       out[i] = out[i] > 0.0f ? out[i] : (l > 0.0f ? l : (r > 0.0f ? r : 0.0f));
     }
   }
+  if (fallback > 0.0f)
+    for (int i = 0; i < n; ++i) out[i] = out[i] > 0.0f ? out[i] : fallback;
 }
 
 // One row of registration indices: for depth z at ray (ax[u], by, 1),

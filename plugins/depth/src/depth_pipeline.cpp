@@ -12,7 +12,8 @@ DepthPipeline::DepthPipeline(const CameraSpec& camera, const DepthPipelineOption
       grid_(camera.depth_grid()),
       lut_(DepthLut::for_camera(camera, options.lut)),
       registration_(std::make_shared<const ColourRegistration>(grid_, camera.rgb, camera.ir_to_rgb,
-                                                               camera.depth_registered, options.colour_hole_fill)),
+                                                               camera.depth_registered, options.colour_hole_fill,
+                                                               static_cast<float>(options.colour_fallback_depth))),
       rays_(registration_->rays()),  // the same grid's rays: a lens is undistorted once
       row_depth_(grid_.width),
       row_filled_(grid_.width),

@@ -59,16 +59,23 @@ void declare_registration(StageSpec<O>& s, Path... path) {
   s.param("registration", path...).describe("register the colour onto the depth grid");
 }
 
-// The colour registration's hole fill (projection.hpp), shared by depth.pipeline, its GPU twin
-// and depth.project; `path` leads to an int (default DepthPipelineOptions::colour_hole_fill).
-template <typename O, typename... Path>
-void declare_colour_hole_fill(StageSpec<O>& s, Path... path) {
-  s.param("colour_hole_fill", path...)
+// The colour registration's fill of pixels without depth (projection.hpp), shared by
+// depth.pipeline, its GPU twin and depth.project: the hole fill (an int, px) and the fallback
+// depth (a double, m) of the options struct T (defaults DepthPipelineOptions').
+template <typename O, typename T>
+void declare_colour_fill(StageSpec<O>& s, int T::*hole_fill, double T::*fallback_depth) {
+  s.param("colour_hole_fill", hole_fill)
       .minimum(0)
       .maximum(32)
       .describe(
           "register colour into depth holes: a pixel without depth takes the depth of the nearest valid "
-          "pixel of its row at most this many pixels away (0: holes stay black); the depth keeps its holes");
+          "pixel of its row at most this many pixels away (0: off); the depth keeps its holes");
+  s.param("colour_fallback_depth", fallback_depth)
+      .minimum(0)
+      .maximum(20)
+      .describe(
+          "depth, m, at which the pixels without depth that the hole fill does not reach are registered, so that "
+          "markers are segmented on colour whether or not they have depth (0: those pixels stay black)");
 }
 
 // The validity bounds on the measured depth (DepthLutOptions), shared by depth.pipeline, its GPU
@@ -120,15 +127,10 @@ void declare_filter_params(StageSpec<O>& s, Path... path) {
       .describe("constant_velocity: std of the depth rate after a reset, m/frame");
 }
 
-// The camera of a per-camera node, or a default Kinect when the node is not per camera (a
-// single-camera graph without a rig).
-inline CameraSpec camera_of(const StageContext& ctx) {
-  if (ctx.camera >= 0) return ctx.camera_spec();
-  CameraSpec c;
-  c.ir = {640, 480, 594.21, 591.04, 339.31, 242.74};
-  c.rgb = {640, 480, 529.22, 525.56, 328.94, 267.48};
-  return c;
-}
+// The camera a depth stage works on: a per-camera node's, the one a node outside per_camera
+// names, or the rig's only camera (graph validation refuses a node without one: the stages
+// declare needs_camera()).
+inline CameraSpec camera_of(const StageContext& ctx) { return ctx.camera_spec(); }
 
 // The camera as a frame describes its depth: a recording in fixed-point depth (TUM) overrides a
 // rig that says raw Kinect disparity, and the other way round.

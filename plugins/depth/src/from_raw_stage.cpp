@@ -24,6 +24,7 @@ class FromRawStage final : public StageOf<> {
     s.input(frame_, "frame", "raw disparity (or TUM fixed-point depth)");
     s.output(depth_, "depth", "measured depth, m (0 = no data); xyz and bgr empty");
     s.stateful();  // serial: owns an image pool
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const NoOptions&, const StageContext& ctx) override { camera_ = stage::camera_of(ctx); }

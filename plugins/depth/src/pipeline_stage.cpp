@@ -17,6 +17,8 @@
 //          registration    bool, default true     colour registered to the depth grid (bgr)
 //          colour_hole_fill int px, default 3     colour also for depth holes, from the nearest
 //                                                 valid depth of the row (projection.hpp)
+//          colour_fallback_depth m, default 2.5   the depth of the holes the fill does not reach
+//                                                 (0: black), so blobs are found on colour
 //          full_frame      bool, default false    bgr and xyz of every pixel even when every
 //                                                 consumer reads regions only (see below)
 // Demand-driven (docs/architecture.md): when every consumer of `depth` reads regions only

@@ -50,10 +50,11 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
     s.input(frame_, "frame", "raw Kinect disparity (or TUM fixed-point depth) and colour");
     s.output(depth_, "depth", "depth (m), xyz and colour on the depth grid");
     declare_depth_chain_params(s);
-    stage::declare_colour_hole_fill(s, &PipelineStageOptions::colour_hole_fill);
+    stage::declare_colour_fill(s, &PipelineStageOptions::colour_hole_fill, &PipelineStageOptions::colour_fallback_depth);
     s.param("full_frame", &PipelineStageOptions::full_frame)
         .describe("registered colour and xyz of every pixel even when every consumer reads regions only");
     s.stateful();
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const PipelineStageOptions& o, const StageContext& ctx) override {

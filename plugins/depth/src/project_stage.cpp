@@ -2,15 +2,17 @@
 // the depth grid (paper eqs. 7-11, with the RGB camera's own intrinsics; projection.hpp). The
 // depth grid is the IR camera's for Kinect raw data and the colour camera's for registered depth
 // (TUM), where registration is the identity. Nearest-pixel colour; black where the point
-// projects outside the colour image, and where depth is invalid beyond colour_hole_fill pixels
-// of valid depth along the row.
+// projects outside the colour image; pixels without depth are registered with the nearest valid
+// depth of their row within colour_hole_fill pixels, else at colour_fallback_depth.
 // Inputs:  depth  DepthFrame  depth, m (0 = none)
 //          frame  RgbdFrame   (optional) the camera frame whose colour is registered
 // Outputs: depth  DepthFrame  depth (shared, not copied), xyz, bgr (empty without `frame` or
 //                             with registration off)
 // Params:  registration      bool, default true
 //          colour_hole_fill  int px, default 3: colour for depth holes from the nearest valid
-//                            depth of the row (projection.hpp); 0 leaves them black
+//                            depth of the row (projection.hpp); 0: off
+//          colour_fallback_depth  m, default 2.5: the depth of the holes the fill does not
+//                            reach; 0 leaves them black
 // Example: {"id": "proj_${camera}", "stage": "depth.project"}
 #include "depth_kernels.hpp"
 #include "depth_stage_util.hpp"
@@ -29,6 +31,7 @@ namespace {
 struct ProjectOptions {
   bool registration = true;
   int colour_hole_fill = DepthPipelineOptions{}.colour_hole_fill;
+  double colour_fallback_depth = DepthPipelineOptions{}.colour_fallback_depth;
 };
 
 class ProjectStage final : public StageOf<ProjectOptions> {
@@ -39,14 +42,16 @@ class ProjectStage final : public StageOf<ProjectOptions> {
     s.optional_input(frame_, "frame", "the camera frame whose colour is registered");
     s.output(out_, "depth", "depth with xyz and registered bgr");
     stage::declare_registration(s, &ProjectOptions::registration);
-    stage::declare_colour_hole_fill(s, &ProjectOptions::colour_hole_fill);
+    stage::declare_colour_fill(s, &ProjectOptions::colour_hole_fill, &ProjectOptions::colour_fallback_depth);
     s.stateful();  // serial: owns image pools
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const ProjectOptions& o, const StageContext& ctx) override {
     camera_ = stage::camera_of(ctx);
     registration_ = o.registration;
     hole_fill_ = o.colour_hole_fill;
+    fallback_ = o.colour_fallback_depth;
   }
 
   void process(StageIO& io) override {
@@ -66,7 +71,7 @@ class ProjectStage final : public StageOf<ProjectOptions> {
     if (colour && (frame->bgr.type() != CV_8UC3 || !frame->bgr.isContinuous()))
       throw std::invalid_argument("depth.project: colour must be a continuous CV_8UC3 image");
     if (!rays_ || registered != built_registered_ || (colour && !registration_for(cam))) {
-      registration_map_.emplace(grid, cam.rgb, cam.ir_to_rgb, registered, hole_fill_);
+      registration_map_.emplace(grid, cam.rgb, cam.ir_to_rgb, registered, hole_fill_, static_cast<float>(fallback_));
       rays_.emplace(registration_map_->rays());
       built_registered_ = registered;
       index_.assign(grid.width, -1);
@@ -101,6 +106,7 @@ class ProjectStage final : public StageOf<ProjectOptions> {
   CameraSpec camera_;
   bool registration_ = true, built_registered_ = false;
   int hole_fill_ = 3;
+  double fallback_ = 2.5;
   std::optional<RayTable> rays_;
   std::optional<ColourRegistration> registration_map_;
   std::vector<int> index_;

@@ -3,6 +3,7 @@
 #include "depth_kernels.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -109,7 +110,8 @@ detail::LensParams lens_params(const ColourRegistration& reg) {
 }  // namespace
 
 ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intrinsics& rgb,
-                                       const RigidTransform& ir_to_rgb, bool identity, int hole_fill)
+                                       const RigidTransform& ir_to_rgb, bool identity, int hole_fill,
+                                       float fallback_depth)
     // Per-pixel rays when the projection goes through a lens (of either camera).
     : rays_(depth_grid, !identity && (depth_grid.distorted() || rgb.distorted())),
       w_(depth_grid.width),
@@ -122,9 +124,13 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
       cy_(static_cast<float>(rgb.cy)),
       identity_(identity),
       lens_(!identity && (depth_grid.distorted() || rgb.distorted())),
-      hole_fill_(hole_fill) {
+      hole_fill_(hole_fill),
+      fallback_(fallback_depth) {
   if (hole_fill < 0)
     throw std::invalid_argument("colour registration: hole fill must be >= 0 pixels, got " + std::to_string(hole_fill));
+  if (!(fallback_depth >= 0.0f) || !std::isfinite(fallback_depth))
+    throw std::invalid_argument("colour registration: fallback depth must be finite and >= 0 m, got " +
+                                std::to_string(fallback_depth));
   if (identity && (w_ != rgb_w_ || h_ != rgb_h_))
     throw std::invalid_argument("colour registration: registered depth must have the colour size");
   for (int i = 0; i < 3; ++i) {
@@ -142,8 +148,8 @@ ColourRegistration::ColourRegistration(const Intrinsics& depth_grid, const Intri
 
 RGBDFLOW_PIXEL_CLONES void ColourRegistration::row_indices(int row, const float* depth_row, float* scratch,
                                                            int* index_out) const {
-  if (hole_fill_ > 0) {
-    detail::hole_fill_row(depth_row, scratch, w_, hole_fill_);
+  if (fills()) {
+    detail::hole_fill_row(depth_row, scratch, w_, hole_fill_, fallback_);
     depth_row = scratch;
   }
   if (identity_) {
@@ -163,11 +169,11 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::segment_indices(int row, const fl
   const int n = u1 - u0;
   if (n <= 0) return;
   const float* z = depth_row + u0;
-  if (hole_fill_ > 0) {
+  if (fills()) {
     // The fill of pixel u reads depth within hole_fill_ of u: fill the widened segment (clipped to
     // the row, whose ends the full-row fill treats alike) and keep its middle.
     const int a = std::max(0, u0 - hole_fill_), b = std::min(w_, u1 + hole_fill_);
-    detail::hole_fill_row(depth_row + a, scratch, b - a, hole_fill_);
+    detail::hole_fill_row(depth_row + a, scratch, b - a, hole_fill_, fallback_);
     z = scratch + (u0 - a);
   }
   if (identity_) {
@@ -188,8 +194,8 @@ RGBDFLOW_PIXEL_CLONES void ColourRegistration::subsampled_indices(int row, const
   if (step < 1) throw std::invalid_argument("colour registration: subsampling step must be >= 1");
   const int n = (w_ + step - 1) / step;
   const float* z = depth_row;
-  if (hole_fill_ > 0) {
-    detail::hole_fill_row(depth_row, scratch, w_, hole_fill_);
+  if (fills()) {
+    detail::hole_fill_row(depth_row, scratch, w_, hole_fill_, fallback_);
     z = scratch;
   }
   // The sampled pixels' depth and rays, contiguous, through the same per-pixel formulas.

@@ -31,6 +31,7 @@ class TemporalFilterStage final : public StageOf<TemporalFilterOptions> {
     s.output(out_, "depth", "filtered depth, m");
     stage::declare_filter_params(s);
     s.stateful();
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const TemporalFilterOptions& o, const StageContext& ctx) override {

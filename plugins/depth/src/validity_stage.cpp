@@ -26,6 +26,7 @@ class ValidityStage final : public StageOf<DepthLutOptions> {
     s.output(out_, "depth", "depth inside the range, 0 elsewhere");
     stage::declare_depth_bounds(s);  // and the rule min_depth < max_depth
     s.stateful();                    // serial: owns an image pool
+    s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
   void configure(const DepthLutOptions& o, const StageContext& ctx) override {

@@ -33,6 +33,10 @@
 //   estimate used a measurement (a camera: its own; fused: status "measured"), rms_coasting /
 //   ticks_coasting over the ticks it was a prediction only (a camera's coasting ticks count here
 //   also when camera_ticks = "measured" leaves them out of rms_overall).
+//   Latching: off_target_ticks = measured ticks whose measurement (a camera: its raw measured
+//   position, in the world; fused: the fused position on "measured" ticks) is more than
+//   off_target_m from the truth (a distractor or a wrong marker triple taken for the robot),
+//   off_target_longest_run = the longest run of consecutive such ticks (warned about beyond 1).
 //   Quantities without ticks are null in the JSON and "-" in the table.
 // Example: {"id": "accuracy", "stage": "eval.accuracy", "params": {"label": "rf"}}
 #include <rgbdflow/chi_square.hpp>
@@ -45,6 +49,7 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -95,6 +100,15 @@ struct ErrorStats {
   std::uint64_t tracked_own = 0;      // valid on a tick with this camera's bit set
   std::uint64_t own_visible = 0;      // ticks with this camera's bit set
   std::uint64_t valid_any = 0;        // valid on any tick with truth
+  // Latching (a distractor, a wrong triangle taken for the robot): measured ticks whose
+  // measurement is more than off_target_m from the truth, and the longest run of such ticks.
+  std::uint64_t off_target = 0, off_target_run = 0, off_target_longest = 0;
+  void add_target(bool measured, double miss, double bound) {
+    const bool off = measured && miss > bound;
+    off_target += off;
+    off_target_run = off ? off_target_run + 1 : 0;
+    off_target_longest = std::max(off_target_longest, off_target_run);
+  }
 
   void add(const Eigen::Vector3d& e) {
     for (int i = 0; i < 3; ++i) sum_sq[i] += e(i) * e(i);
@@ -113,6 +127,7 @@ nlohmann::json ratio(std::uint64_t num, std::uint64_t den) {
 struct AccuracyOptions {
   std::string label = "run";
   bool measured_only = true;
+  double off_target_m = 0.1;
 };
 
 class AccuracyStage final : public StageOf<AccuracyOptions> {
@@ -128,12 +143,18 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     });
     s.choice("camera_ticks", Choices<bool>{{"measured", true}, {"estimated", false}}, &AccuracyOptions::measured_only)
         .describe("per-camera errors over measured ticks, or over every tick with an estimate");
+    s.param("off_target_m", &AccuracyOptions::off_target_m)
+        .exclusive_minimum(0)
+        .describe(
+            "a measured tick whose measurement is farther than this from the truth counts as off target (a distractor "
+            "or a wrong marker triple taken for the robot), m");
     s.stateful();
   }
 
   void configure(const AccuracyOptions& options, const StageContext& ctx) override {
     label_ = options.label;
     measured_only_ = options.measured_only;
+    off_target_m_ = options.off_target_m;
     rig_ = ctx.rig;
     out_dir_ = ctx.output_dir;
     cameras_.assign(rig_->cameras.size(), ErrorStats{});
@@ -157,8 +178,10 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
       const bool own = c < 64 && ((truth->visible_mask >> c) & 1u);
       if (own) ++s.own_visible;
       const auto e = io.get(estimates_, c);
-      if (!e || !e->valid) continue;
       const RigidTransform& T = rig_->cameras[c].camera_to_world;
+      const bool measured = e && e->valid && e->measured;
+      s.add_target(measured, measured ? (T.apply(e->measurement) - truth->position).norm() : 0.0, off_target_m_);
+      if (!e || !e->valid) continue;
       const Eigen::Vector3d err = T.apply(e->x.head<3>()) - truth->position;
       (e->measured ? s.measured : s.coasting).add(err);
       if (!measured_only_ || e->measured) {
@@ -173,6 +196,9 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
       if (visible) ++s.tracked_visible;
       if (own) ++s.tracked_own;
     }
+    const bool fused_measured = fused && fused->valid && fused->status == TrackStatus::kMeasured;
+    fused_.add_target(fused_measured, fused_measured ? (fused->position - truth->position).norm() : 0.0,
+                      off_target_m_);
     if (fused && fused->valid) {
       const Eigen::Vector3d err = fused->position - truth->position;
       fused_.add(err);
@@ -208,6 +234,11 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     write_file_atomically(json_path, j.dump(2) + "\n");
     write_file_atomically(out_dir_ / ("accuracy_" + label_ + ".md"), table(ids, stats));
     if (ticks_truth_ == 0) spdlog::warn("eval.accuracy '{}': no tick carried ground truth", label_);
+    for (std::size_t i = 0; i < ids.size(); ++i)
+      if (stats[i]->off_target_longest > 1)
+        spdlog::warn("eval.accuracy '{}': {} measured something else than the robot ({} m off or more) for {} ticks "
+                     "in a row ({} ticks in all)",
+                     label_, ids[i], off_target_m_, stats[i]->off_target_longest, stats[i]->off_target);
     spdlog::info("eval.accuracy '{}': wrote {}", label_, json_path.string());
   }
 
@@ -235,6 +266,8 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
     r["tracked_fraction_consistent"] = ratio(s.consistent_visible, ticks_visible_);
     r["beyond_3sigma"] = ratio(s.beyond_3sigma, s.nees_n);
     r["beyond_3sigma_coasting"] = ratio(s.coasting_beyond_3sigma, s.coasting_compared);
+    r["off_target_ticks"] = s.off_target;
+    r["off_target_longest_run"] = s.off_target_longest;
     return r;
   }
 
@@ -287,6 +320,7 @@ class AccuracyStage final : public StageOf<AccuracyOptions> {
 
   std::string label_;
   bool measured_only_ = true;
+  double off_target_m_ = 0.1;
   std::shared_ptr<const Rig> rig_;
   std::filesystem::path out_dir_;
   std::vector<ErrorStats> cameras_;

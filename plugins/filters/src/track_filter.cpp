@@ -83,7 +83,7 @@ TrackFilter::~TrackFilter() = default;
 
 double TrackFilter::axial_sigma(const Eigen::Vector3d& p) const {
   const double z = std::abs(p.z());
-  double s = c_.measurement_scale * c_.axial_coefficient * z * z;
+  double s = c_.measurement_scale * c_.axial_coefficient * z * z * axial_factor_;
   if (c_.incidence_exponent > 0 && c_.up.squaredNorm() > 0) {
     const double norm = p.norm();
     const double cos_i = norm > 0 ? std::abs(p.dot(c_.up)) / (norm * c_.up.norm()) : 1.0;
@@ -300,8 +300,9 @@ void TrackFilter::emit_current() {
   out_.manoeuvre_probability = mu_(1);
 }
 
-const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement) {
+const TrackOutput& TrackFilter::step(const Eigen::Vector3d* measurement, double axial_factor) {
   ++ticks_;
+  if (measurement != nullptr) axial_factor_ = std::isfinite(axial_factor) && axial_factor > 0 ? axial_factor : 1.0;
   out_.measured = false;
   out_.initialised = false;
   if (c_.kind == FilterKind::kNone) {

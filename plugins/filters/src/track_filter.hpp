@@ -44,7 +44,9 @@
 //                                                            angle i from their normal, the
 //                                                            vertical `up` in the camera frame:
 //                                                            cos i = |u . up|, floored at 0.1;
-//                                                            k = 0 or up = 0: no factor)
+//                                                            k = 0 or up = 0: no factor),
+//                     times the step's axial_factor: hole_noise_factor of the markers' share of
+//                     pixels without depth (track stages), 1 without holes
 //     sigma_lateral = max(floor, scale * z * lateral_px / fx) (lateral shift of the pattern and of
 //                                                            the blob centroids, across the ray)
 //     R = sigma_lateral^2 I + (sigma_axial^2 - sigma_lateral^2) u u^T
@@ -101,6 +103,8 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -158,19 +162,26 @@ struct TrackOutput {
   double manoeuvre_probability = 0.0;
 };
 
+// The axial sigma's factor for a measurement whose markers had a share h of their pixels without
+// depth: their depths are medians over (1 - h) of the pixels, so the variance grows as 1 / (1 - h)
+// and the sigma as (1 - h)^-1/2; h is capped at 0.75 (a factor of 2), which min_depth_pixels
+// bounds in practice.
+inline double hole_noise_factor(double h) { return 1.0 / std::sqrt(1.0 - std::clamp(h, 0.0, 0.75)); }
+
 class TrackFilter {
  public:
   // Throws std::invalid_argument for an invalid configuration (also what the filters reject).
   explicit TrackFilter(const TrackFilterConfig& config);
   ~TrackFilter();
 
-  // One tick; measurement null = none this tick.
-  const TrackOutput& step(const Eigen::Vector3d* measurement);
+  // One tick; measurement null = none this tick. axial_factor multiplies the depth model's axial
+  // sigma of this measurement (the markers' depth holes: hole_noise_factor), 1 = none.
+  const TrackOutput& step(const Eigen::Vector3d* measurement, double axial_factor = 1.0);
 
   // The measurement covariance the model gives for a point (see the header comment).
   Eigen::Matrix3d measurement_noise(const Eigen::Vector3d& p) const;
   // The depth model's axial sigma at p before the floor: scale * c z^2 * the incidence factor.
-  double axial_sigma(const Eigen::Vector3d& p) const;
+  double axial_sigma(const Eigen::Vector3d& p) const;  // times the step's axial_factor
   // Replaces the configuration's `up` (the tuning procedure chains several cameras' sequences
   // through one filter and sets each sample's camera's vertical; the stages set it once).
   void set_up(const Eigen::Vector3d& up) { c_.up = up; }
@@ -238,6 +249,7 @@ class TrackFilter {
   bool tracking_ = false;
   int coast_ = 0;
   double sigma_in_use_ = 0;
+  double axial_factor_ = 1.0;  // the current measurement's (step)
   Eigen::Matrix3d R_ = Eigen::Matrix3d::Identity();
   Eigen::VectorXd y_;
   TrackOutput out_;

@@ -99,7 +99,8 @@ void TrackStage::configure(const TrackStageOptions& options, const StageContext&
 void TrackStage::process(StageIO& io) {
   const auto pose = io.get(pose_);
   const bool measured = pose && pose->valid && pose->position.allFinite();
-  const TrackOutput& o = filter_->step(measured ? &pose->position : nullptr);
+  const TrackOutput& o =
+      filter_->step(measured ? &pose->position : nullptr, measured ? hole_noise_factor(pose->hole_fraction()) : 1.0);
   if (measured) rotation_ = pose->rotation;
   if (!failed_seen_ && filter_->rf_failed_steps() > 0) {
     failed_seen_ = true;

@@ -84,6 +84,7 @@ class TuneStage final : public StageOf<TuningGrid> {
       TuningSample s;
       s.measured = pose->valid;
       s.measurement = pose->position;
+      s.axial_factor = hole_noise_factor(pose->hole_fraction());
       if (pose->truth && pose->truth->valid) {
         s.has_truth = true;
         s.truth = rig_->cameras[c].sim.true_camera_to_world.inverse().apply(pose->truth->position);

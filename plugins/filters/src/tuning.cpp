@@ -67,7 +67,7 @@ TuningPoint evaluate_filter(const TrackFilterConfig& config, std::span<const Tun
   TuningPoint p;
   for (const TuningSample& s : samples) {
     f.set_up(s.up);
-    const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
+    const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr, s.axial_factor);
     if (o.valid && s.has_truth) {
       sum += (o.x.head<3>() - s.truth).squaredNorm();
       ++p.ticks_estimated;
@@ -99,7 +99,7 @@ double consistent_covariance_scale(const TrackFilterConfig& config, std::span<co
   bool spread = false;
   for (const TuningSample& s : samples) {
     f.set_up(s.up);
-    const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr);
+    const TrackOutput& o = f.step(s.measured ? &s.measurement : nullptr, s.axial_factor);
     if (!o.valid || !s.has_truth) continue;
     const Eigen::Matrix3d D = o.P_spread.topLeftCorner<3, 3>();
     const Eigen::Matrix3d A = o.P.topLeftCorner<3, 3>() - D;
@@ -158,7 +158,7 @@ CoastStudy study_coasting(const TrackFilterConfig& config, std::span<const Tunin
       const bool occluded = (k + phase) % static_cast<std::size_t>(period) >= static_cast<std::size_t>(period - gap);
       const bool measured = s.measured && !occluded;
       f.set_up(s.up);
-      const TrackOutput& out = f.step(measured ? &s.measurement : nullptr);
+      const TrackOutput& out = f.step(measured ? &s.measurement : nullptr, s.axial_factor);
       since = measured ? 0 : since + 1;
       if (!out.valid || out.measured || !s.has_truth || since < 1 || since > max_d) continue;
       const Eigen::Matrix3d P = out.P.topLeftCorner<3, 3>();

@@ -70,6 +70,9 @@ struct TuningSample {
   // The world's vertical in this camera's frame (zero: unknown). The procedure's filter takes it
   // on every tick (TrackFilter::set_up), so each camera's ticks use that camera's vertical.
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  // The measurement's axial-sigma factor (hole_noise_factor of its markers' depth holes), as the
+  // track stages pass it to their filters.
+  double axial_factor = 1.0;
 };
 
 // The grid axes; the defaults are the filters.tune stage's.

@@ -3,6 +3,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -61,23 +63,137 @@ void threshold_hsv(const cv::Mat& bgr, const HsvRange& r, cv::Mat& hsv, cv::Mat&
   cv::inRange(hsv, cv::Scalar(0, r.s_min, r.v_min), cv::Scalar(r.h_max + shift, r.s_max, r.v_max), mask);
 }
 
-void accepted_blobs(const BlobFilter& f, int n, const cv::Mat& labels, const cv::Mat& stats, const cv::Mat& centroids,
-                    cv::Point offset, cv::Size image, std::vector<cv::Point>& points, std::vector<cv::Point>& hull,
-                    std::vector<Blob>& out) {
+namespace {
+
+// Fragments of one physical blob (a marker split by a highlight, a thin occluder's edge or a
+// line of pixels outside the colour range) joined. Two components merge when both have at least
+// `min_area` pixels (a fragment the filter would keep on its own: specks of colour noise beside a
+// blob stay apart, as they would be dropped), some pixels of the two lie within `gap` pixels of
+// each other (their boxes first, widened by `gap`; then the pixels, since the box of a long
+// diagonal blob such as floor tape covers much it does not touch), and their depths (the mean z
+// of their pixels with depth in `xyz`, when both have some) agree within kFragmentDepth (a marker
+// and the floor seen beside it are no fragments). Groups form by union-find; a group's pixels take
+// its first member's label in `labels`, and that member's stats and centroid become the group's
+// (summed area, united box, area-weighted centroid); the others' area becomes 0 (they are
+// skipped). More than kMaxMerge components (a frame full of colour noise) are left as they are.
+constexpr int kMaxMerge = 256;
+constexpr double kFragmentDepth = 0.05;  // m
+
+// Whether a pixel of label a (inside box_a) lies within `gap` pixels (chessboard distance) of a
+// pixel of label b: the boxes of a long diagonal blob (floor tape) overlap much that it does not
+// touch. Scans a's pixels; the caller passes the smaller component as a.
+bool within_gap(const cv::Mat& labels, int a, const cv::Rect& box_a, int b, int gap) {
+  for (int v = box_a.y; v < box_a.y + box_a.height; ++v) {
+    const int* row = labels.ptr<int>(v);
+    for (int u = box_a.x; u < box_a.x + box_a.width; ++u) {
+      if (row[u] != a) continue;
+      for (int y = std::max(0, v - gap); y <= std::min(labels.rows - 1, v + gap); ++y) {
+        const int* r = labels.ptr<int>(y);
+        for (int x = std::max(0, u - gap); x <= std::min(labels.cols - 1, u + gap); ++x)
+          if (r[x] == b) return true;
+      }
+    }
+  }
+  return false;
+}
+
+// Mean z of label l's pixels with depth inside its box (labels' coordinates; xyz at + offset), or
+// 0 without any (or without xyz).
+double mean_depth(const cv::Mat& labels, const cv::Mat& xyz, cv::Point offset, int l, const cv::Rect& box) {
+  if (xyz.empty()) return 0.0;
+  double sum = 0.0;
+  int n = 0;
+  for (int v = box.y; v < box.y + box.height; ++v) {
+    const int* lab = labels.ptr<int>(v);
+    const cv::Vec3f* p = xyz.ptr<cv::Vec3f>(v + offset.y) + offset.x;
+    for (int u = box.x; u < box.x + box.width; ++u)
+      if (lab[u] == l && p[u][2] > 0.0f) {
+        sum += p[u][2];
+        ++n;
+      }
+  }
+  return n > 0 ? sum / n : 0.0;
+}
+
+void merge_fragments(int gap, double min_area, int n, cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids,
+                     const cv::Mat& xyz, cv::Point offset) {
+  if (gap <= 0 || n <= 2 || n > kMaxMerge) return;
+  std::array<int, kMaxMerge> parent{};
+  for (int l = 0; l < n; ++l) parent[l] = l;
+  auto find = [&parent](int l) {
+    while (parent[l] != l) l = parent[l] = parent[parent[l]];
+    return l;
+  };
+  auto box = [&stats](int l) {
+    const int* s = stats.ptr<int>(l);
+    return cv::Rect(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]);
+  };
+  bool merged = false;
+  auto large = [&stats, min_area](int l) { return stats.ptr<int>(l)[cv::CC_STAT_AREA] >= min_area; };
+  for (int a = 1; a < n; ++a) {
+    if (!large(a)) continue;
+    cv::Rect ra = box(a);
+    ra = cv::Rect(ra.x - gap, ra.y - gap, ra.width + 2 * gap, ra.height + 2 * gap);
+    for (int b = a + 1; b < n; ++b) {
+      if (!large(b) || (ra & box(b)).area() == 0) continue;
+      const int pa = find(a), pb = find(b);
+      if (pa == pb) continue;
+      const bool a_smaller = stats.ptr<int>(a)[cv::CC_STAT_AREA] <= stats.ptr<int>(b)[cv::CC_STAT_AREA];
+      if (!within_gap(labels, a_smaller ? a : b, box(a_smaller ? a : b), a_smaller ? b : a, gap)) continue;
+      const double za = mean_depth(labels, xyz, offset, a, box(a)), zb = mean_depth(labels, xyz, offset, b, box(b));
+      if (za > 0 && zb > 0 && std::abs(za - zb) > kFragmentDepth) continue;
+      parent[std::max(pa, pb)] = std::min(pa, pb);
+      merged = true;
+    }
+  }
+  if (!merged) return;
+  for (int l = 1; l < n; ++l) {
+    const int root = find(l);
+    if (root == l) continue;
+    const cv::Rect rl = box(l);
+    for (int v = rl.y; v < rl.y + rl.height; ++v) {
+      int* row = labels.ptr<int>(v);
+      for (int u = rl.x; u < rl.x + rl.width; ++u)
+        if (row[u] == l) row[u] = root;
+    }
+    int* sr = stats.ptr<int>(root);
+    int* sl = stats.ptr<int>(l);
+    const double ar = sr[cv::CC_STAT_AREA], al = sl[cv::CC_STAT_AREA];
+    for (int k = 0; k < 2; ++k)
+      centroids.at<double>(root, k) = (centroids.at<double>(root, k) * ar + centroids.at<double>(l, k) * al) / (ar + al);
+    const cv::Rect u = box(root) | rl;
+    sr[cv::CC_STAT_LEFT] = u.x;
+    sr[cv::CC_STAT_TOP] = u.y;
+    sr[cv::CC_STAT_WIDTH] = u.width;
+    sr[cv::CC_STAT_HEIGHT] = u.height;
+    sr[cv::CC_STAT_AREA] += sl[cv::CC_STAT_AREA];
+    sl[cv::CC_STAT_AREA] = 0;
+  }
+}
+
+}  // namespace
+
+void accepted_blobs(const BlobFilter& f, int n, cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids, cv::Point offset,
+                    cv::Size image, std::vector<cv::Point>& points, std::vector<cv::Point>& hull, std::vector<Blob>& out,
+                    const cv::Mat& xyz) {
+  merge_fragments(f.merge_gap, f.min_area, n, labels, stats, centroids, xyz, offset);
   const int m = f.border_margin;
   const std::size_t first = out.size();
   for (int l = 1; l < n; ++l) {
     const int* s = stats.ptr<int>(l);
     const double area = s[cv::CC_STAT_AREA];
+    if (!(area > 0)) continue;  // merged into another fragment
     const int w = s[cv::CC_STAT_WIDTH], h = s[cv::CC_STAT_HEIGHT];
     const double fill = area / (static_cast<double>(w) * h);
     const double aspect = static_cast<double>(std::max(w, h)) / std::min(w, h);
     if (area < f.min_area || area > f.max_area || fill < f.min_fill || aspect > f.max_aspect) continue;
     const cv::Rect local(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], w, h);
     const cv::Rect box = local + offset;
-    if (m > 0 && (box.x < m || box.y < m || box.x + box.width > image.width - m || box.y + box.height > image.height - m))
-      continue;  // cut by the image's edge
+    const bool cut =
+        m > 0 && (box.x < m || box.y < m || box.x + box.width > image.width - m || box.y + box.height > image.height - m);
+    if (cut && !f.keep_cut) continue;  // cut by the image's edge
     Blob b;
+    b.cut = cut;
     b.centroid = {centroids.at<double>(l, 0) + offset.x, centroids.at<double>(l, 1) + offset.y};
     b.area = area;
     b.box = box;
@@ -111,7 +227,7 @@ BlobDetector::BlobDetector(const HsvRange& range, const BlobFilter& filter) : ra
   blobs_.reserve(64);
 }
 
-const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect window) {
+const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect window, const cv::Mat& xyz) {
   if (bgr.type() != CV_8UC3) throw std::invalid_argument("blob detector: colour must be CV_8UC3");
   if (hsv_.size() != bgr.size()) {  // first frame or a new size: allocate once
     hsv_.create(bgr.size(), CV_8UC3);
@@ -143,7 +259,7 @@ const std::vector<Blob>& BlobDetector::detect(const cv::Mat& bgr, cv::Rect windo
     binary = &closed;
   }
   const int n = cv::connectedComponentsWithStats(*binary, labels, stats_, centroids_, 8, CV_32S, cv::CCL_BBDT);
-  accepted_blobs(filter_, n, labels, stats_, centroids_, window_.tl(), bgr.size(), points_, hull_, blobs_);
+  accepted_blobs(filter_, n, labels, stats_, centroids_, window_.tl(), bgr.size(), points_, hull_, blobs_, xyz);
   return blobs_;
 }
 

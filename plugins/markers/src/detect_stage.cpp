@@ -6,9 +6,9 @@
 // Search window (stateful): see detect_stage_base.hpp, shared with the GPU twin
 // markers.detect_cuda.
 //
-// single_blob mode: the largest blob of the colour range with a 3D point is the target (one
-// coloured object, e.g. the TUM data's red tape dispenser): position = its 3D point, markers[0]
-// = the blob, valid when found.
+// single_blob mode: the best-ranked blob of the colour range with a 3D point is the target (one
+// coloured object, e.g. the TUM data's red tape dispenser; the largest, a blob cut by the image's
+// edge counting a quarter): position = its 3D point, markers[0] = the blob, valid when found.
 //
 // Inputs:  depth  DepthFrame        xyz and bgr on the depth grid (depth.pipeline)
 // Outputs: pose   PoseMeasurement   camera frame; valid = false: no measurement this tick
@@ -22,6 +22,11 @@
 //          border_margin 2          blobs within 2 px of the image's edge are rejected (a marker
 //                                   cut by the edge has its centroid pulled inward); 0 = keep
 //          min_area 12, max_area 40000 px; min_fill 0.35; max_aspect 3   blob acceptance
+//          merge_gap 3              fragments (>= min_area) within 3 px and 5 cm of depth merge
+//          min_depth_pixels 4       blob pixels with depth needed for a 3D point (foreground median)
+//          marker_radius 0.04 m; size_ratio_min 0.15, size_ratio_max 2.5   area on the surface,
+//                                   in disc areas, of a marker (triangle mode; 0 radius = off)
+//          max_area_spread 1.6      largest / smallest marker area of a triangle (partly hidden)
 //          triangle [0.15, 0, -0.12, 0.12, -0.12, -0.12]   marker (x, y) on the robot, m, front first
 //          tolerance 0.05 m         per triangle side; max_candidates 10
 //          single_blob false; search_window true; window_margin_px 40; lost_after_ticks 5

@@ -114,6 +114,7 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
       ++full_frame_;
       d = &detect(*in, cv::Rect());
     }
+    partly_hidden_ += d->partly_hidden;
     fill_pose_measurement(*d, *out);
     if (d->pose.valid) remember(tick, *d);
     io.emit(pose_, std::move(out));
@@ -121,8 +122,8 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
 
   void finish() override {
     if (window_hits_ + window_misses_ + full_frame_ == 0) return;
-    spdlog::info("{}: window hits {}, window misses {}, full-frame searches {}", node_, window_hits_, window_misses_,
-                 full_frame_);
+    spdlog::info("{}: window hits {}, window misses {}, full-frame searches {}, triangles refused as partly hidden {}",
+                 node_, window_hits_, window_misses_, full_frame_, partly_hidden_);
   }
 
  protected:
@@ -189,7 +190,7 @@ class DetectStageBase : public StageOf<DetectStageOptions> {
   std::int64_t lost_after_ = 5;
   int coarse_step_ = 1;
   std::optional<Track> last_, prev_;
-  std::uint64_t window_hits_ = 0, window_misses_ = 0, full_frame_ = 0;
+  std::uint64_t window_hits_ = 0, window_misses_ = 0, full_frame_ = 0, partly_hidden_ = 0;
 };
 
 }  // namespace rgbdflow::markers

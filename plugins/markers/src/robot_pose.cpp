@@ -1,5 +1,6 @@
 #include <rgbdflow/markers/robot_pose.hpp>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -8,31 +9,70 @@
 
 namespace rgbdflow::markers {
 
-Marker marker_from_blob(const Blob& blob, const cv::Mat& labels, const cv::Mat& xyz, std::vector<float>& scratch) {
+namespace {
+// The depth range of a blob's foreground behind its 20th percentile z20, m: 8 cm (a marker disc
+// 8 cm across seen at 60 degrees spans 7 cm of depth) plus four sigmas of the Kinect's axial
+// noise, 1.425e-3 z^2 (Khoshelham & Elberink 2012; its quantisation steps are as large at range);
+// a step to the background behind an object is larger.
+float foreground_depth(float z20) { return 0.08f + 4.0f * 1.425e-3f * z20 * z20; }
+}  // namespace
+
+Marker marker_from_blob(const Blob& blob, const cv::Mat& labels, const cv::Mat& xyz, std::vector<float>& scratch,
+                        int min_depth_pixels) {
   Marker m;
   m.pixel = blob.centroid;
   m.area = blob.area;
   m.box = blob.box;
   scratch.clear();
-  double sx = 0, sy = 0;  // sums of x/z and y/z: the mean ray
+  // Sums for the fit of the rays (x/z, y/z) over (1, du, dv), du = u - centroid_u: the normal
+  // matrix A and the right-hand sides; centred on the centroid, the intercept is its ray.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d bx = Eigen::Vector3d::Zero(), by = Eigen::Vector3d::Zero();
   for (int v = blob.box.y; v < blob.box.y + blob.box.height; ++v) {
     const int* lab = labels.ptr<int>(v);
     const cv::Vec3f* p = xyz.ptr<cv::Vec3f>(v);
     for (int u = blob.box.x; u < blob.box.x + blob.box.width; ++u) {
       if (lab[u] != blob.label || !(p[u][2] > 0.0f)) continue;
       scratch.push_back(p[u][2]);
-      sx += p[u][0] / p[u][2];
-      sy += p[u][1] / p[u][2];
+      const Eigen::Vector3d f(1.0, u - m.pixel.x(), v - m.pixel.y());
+      A.noalias() += f * f.transpose();
+      bx += f * (p[u][0] / p[u][2]);
+      by += f * (p[u][1] / p[u][2]);
     }
   }
   m.depth_pixels = static_cast<int>(scratch.size());
-  if (scratch.empty()) return m;
+  if (scratch.empty() || m.depth_pixels < std::max(1, min_depth_pixels)) return m;
+  // The foreground: a coloured object stands in front of what its edge pixels see past it, so
+  // only the depths within kForegroundDepth of the blob's 20th percentile count.
+  if (scratch.size() >= 5) {
+    auto q = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 5);
+    std::nth_element(scratch.begin(), q, scratch.end());
+    const float limit = *q + foreground_depth(*q);
+    scratch.erase(std::remove_if(scratch.begin(), scratch.end(), [limit](float z) { return z > limit; }),
+                  scratch.end());
+  }
   const std::size_t n = scratch.size();
   auto mid = scratch.begin() + static_cast<std::ptrdiff_t>(n / 2);
   std::nth_element(scratch.begin(), mid, scratch.end());
   double z = *mid;
   if (n % 2 == 0) z = 0.5 * (z + *std::max_element(scratch.begin(), mid));
-  m.point = {sx / n * z, sy / n * z, z};
+  // The pixels' spread in u and v (the covariance of their positions): a 2D fit needs both.
+  const Eigen::Matrix2d spread = A.bottomRightCorner<2, 2>() / A(0, 0) -
+                                 (A.block<2, 1>(1, 0) / A(0, 0)) * (A.block<2, 1>(1, 0) / A(0, 0)).transpose();
+  double rx = bx(0) / A(0, 0), ry = by(0) / A(0, 0);  // the mean ray
+  double pixel_solid_angle = 0.0;
+  if (spread.determinant() > 0.05 && spread.diagonal().minCoeff() > 0.2) {
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+    const Eigen::Vector3d cx = ldlt.solve(bx), cy = ldlt.solve(by);
+    if (cx.allFinite() && cy.allFinite()) {
+      rx = cx(0);
+      ry = cy(0);
+      // d(ray)/d(u, v): the footprint of one pixel on the plane z = 1.
+      pixel_solid_angle = std::abs(cx(1) * cy(2) - cx(2) * cy(1));
+    }
+  }
+  m.point = {rx * z, ry * z, z};
+  m.metric_area = blob.area * pixel_solid_angle * z * z;
   m.valid = true;
   return m;
 }

@@ -305,7 +305,7 @@ TEST_F(CaptureStages, TumListsMatchAtTheEdgesOfTheRgbList) {
   EXPECT_EQ(frames[1].rgb_stamp, 10.99);
 }
 
-TEST_F(CaptureStages, TumSequencePlaysTenFramesWithStampsDepthAndTruth) {
+TEST_F(CaptureStages, TumSequencePlaysFiftyFramesWithStampsDepthAndTruth) {
   const fs::path seq = fs::path(RGBDFLOW_DATA_DIR) / "tum_fr1_xyz";
   ASSERT_TRUE(fs::exists(seq / "depth.txt")) << seq;
   const RunResult r = run("t.json", R"({"rig": "tum_fr1.json",
@@ -315,9 +315,9 @@ TEST_F(CaptureStages, TumSequencePlaysTenFramesWithStampsDepthAndTruth) {
     "edges": ["play.frames -> keep.frames", "play.truth -> keep.truth"]})");
   ASSERT_FALSE(r.failed) << r.error;
   const auto& c = collected();
-  ASSERT_EQ(c.frames.size(), 10u);
+  ASSERT_EQ(c.frames.size(), 50u);
   const auto depth = read_list(seq / "depth.txt");
-  ASSERT_EQ(depth.size(), 10u);
+  ASSERT_EQ(depth.size(), 50u);
   // groundtruth.txt rows, for interpolation by hand.
   std::vector<std::array<double, 8>> gt;
   {
@@ -331,7 +331,7 @@ TEST_F(CaptureStages, TumSequencePlaysTenFramesWithStampsDepthAndTruth) {
       gt.push_back(v);
     }
   }
-  for (std::size_t i = 0; i < 10; ++i) {
+  for (std::size_t i = 0; i < c.frames.size(); ++i) {
     const RgbdFrame& f = *c.frames[i][0];
     // The stamp is the depth file's name (and the depth.txt stamp).
     EXPECT_EQ(fs::path(depth[i].file).stem().string(), depth[i].stamp_text);
@@ -385,11 +385,11 @@ TEST_F(CaptureStages, ShippedGraphsValidateAndTumPlaybackRuns) {
   EXPECT_EQ(rec.rig->cameras.size(), 5u);
   const RunResult r = run_graph(registry_, graphs / "tum_playback.json", dir_.path() / "tum");
   ASSERT_FALSE(r.failed) << r.error;
-  EXPECT_EQ(r.ticks, 10u);  // data/tum_fr1_xyz: 10 frames
+  EXPECT_EQ(r.ticks, 50u);  // data/tum_fr1_xyz: 50 frames
   std::ifstream in(dir_.path() / "tum/frames.csv");
   int rows = 0;
   for (std::string line; std::getline(in, line);) ++rows;
-  EXPECT_EQ(rows, 11);  // header + 10 frames
+  EXPECT_EQ(rows, 51);  // header + 50 frames
 }
 
 TEST(CapturePlugins, BuiltPluginsLoadAndDefineTheStages) {

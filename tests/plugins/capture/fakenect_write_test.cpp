@@ -58,7 +58,7 @@ TEST_F(FakenectWrite, TumRecording) {
     "edges": ["play.frames -> rec.frames"]})");
   const RunResult r = run_graph(registry_, g, dir_.path() / "out");
   ASSERT_FALSE(r.failed) << r.error;
-  EXPECT_EQ(r.ticks, 10u);  // data/tum_fr1_xyz: 10 frames
+  EXPECT_EQ(r.ticks, 50u);  // data/tum_fr1_xyz: 50 frames
   EXPECT_TRUE(fs::exists(out / "fr1/INDEX.txt"));
 }
 

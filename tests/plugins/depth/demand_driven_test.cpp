@@ -193,7 +193,7 @@ TEST(DemandDriven, CoarseStepIsCappedAtTheOpeningKernel) {
   frame->xyz = cv::Mat(480, 640, CV_32FC3, cv::Scalar(0, 0, 2));
   frame->bgr = cv::Mat(480, 640, CV_8UC3, cv::Scalar(90, 100, 110));
   const nlohmann::json params = {
-      {"kernel", 1}, {"close_kernel", 1}, {"min_area", 1}, {"single_blob", true}, {"coarse_step", 3}};
+      {"kernel", 1}, {"close_kernel", 1}, {"min_area", 1}, {"min_depth_pixels", 1}, {"single_blob", true}, {"coarse_step", 3}};
   for (const cv::Point at : {cv::Point(301, 121), cv::Point(302, 122), cv::Point(304, 124)}) {
     frame->bgr.setTo(cv::Scalar(90, 100, 110));
     frame->bgr.at<cv::Vec3b>(at) = cv::Vec3b(0, 230, 240);  // one pixel off the 3-grid for two of them

@@ -45,7 +45,8 @@ TEST_P(FusedKinect, EqualsSeparateSteps) {
   DepthPipeline fused(cam, options);
   const DepthLut lut = DepthLut::kinect(cam.disparity, cam.correction, {});
   TemporalDepthFilter filter(640, 480, options.filter);
-  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb, false, std::get<0>(GetParam()));
+  const ColourRegistration reg(cam.ir, cam.rgb, cam.ir_to_rgb, false, std::get<0>(GetParam()),
+                               static_cast<float>(options.colour_fallback_depth));
   std::mt19937 rng(11);
   const cv::Mat base = random_raw(rng, 600, 1030);  // includes levels outside 0.8-4.5 m
   for (int k = 0; k < 4; ++k) {
@@ -101,13 +102,20 @@ TEST(DepthPipeline, StepsSwitchOffAndOutputsAreSelectable) {
     }
 }
 
-TEST(DepthPipeline, TumRegisteredDepthEqualsSeparateSteps) {
+// TUM's registered 16-bit depth on the colour grid (TUM's default intrinsics).
+CameraSpec tum_camera() {
   CameraSpec cam;
   cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
   cam.depth_registered = true;
   cam.depth_scale = 5000.0;
+  return cam;
+}
+
+TEST(DepthPipeline, TumRegisteredDepthEqualsSeparateSteps) {
+  const CameraSpec cam = tum_camera();
   DepthPipelineOptions options;
-  options.colour_hole_fill = 0;  // the plain registration (the fill: the test below)
+  options.colour_hole_fill = 0;  // the plain registration (the fill: the tests below)
+  options.colour_fallback_depth = 0;
   DepthPipeline fused(cam, options);
   const DepthLut lut = DepthLut::scaled(5000.0, {}, {});
   TemporalDepthFilter filter(640, 480);
@@ -134,12 +142,10 @@ TEST(DepthPipeline, TumRegisteredDepthEqualsSeparateSteps) {
 }
 
 TEST(DepthPipeline, TumHoleFillColoursPixelsNearValidDepthOfTheirRow) {
-  CameraSpec cam;
-  cam.rgb = {640, 480, 525.0, 525.0, 319.5, 239.5};
-  cam.depth_registered = true;
-  cam.depth_scale = 5000.0;
+  const CameraSpec cam = tum_camera();
   DepthPipelineOptions options;
   options.colour_hole_fill = 2;
+  options.colour_fallback_depth = 0;
   options.temporal_filter = false;
   DepthPipeline fused(cam, options);
   std::mt19937 rng(4);
@@ -165,6 +171,64 @@ TEST(DepthPipeline, TumHoleFillColoursPixelsNearValidDepthOfTheirRow) {
       }
     }
   EXPECT_GT(filled, 1000);
+}
+
+TEST(DepthPipeline, TumFallbackDepthGivesEveryPixelItsColour) {
+  // Registered data needs no depth for its colour: with the fallback, every pixel has its own
+  // colour, holes, out-of-range depths and all; the depth keeps its holes.
+  const CameraSpec cam = tum_camera();
+  DepthPipelineOptions options;  // the defaults: hole fill 3 px, fallback 2.5 m
+  options.temporal_filter = false;
+  DepthPipeline fused(cam, options);
+  std::mt19937 rng(5);
+  const cv::Mat raw = random_raw(rng, 0, 30000);
+  const cv::Mat colour = random_colour(rng);
+  fused.process(raw, colour);
+  EXPECT_EQ(max_abs_diff(fused.colour(), colour), 0.0);
+  EXPECT_GT(cv::countNonZero(fused.depth() == 0), 1000);
+}
+
+TEST(DepthPipeline, KinectHolesBeyondTheFillAreRegisteredAtTheFallbackDepth) {
+  // A second formulation: the depth with every hole filled by hand (the nearest valid pixel of
+  // its row within 2 px, left on a tie, else 2.5 m), registered without any fill, gives the colour
+  // the pipeline gives with hole fill 2 and fallback 2.5 m.
+  const CameraSpec cam = kinect_camera();
+  DepthPipelineOptions options;
+  options.colour_hole_fill = 2;
+  options.colour_fallback_depth = 2.5;
+  options.temporal_filter = false;
+  DepthPipeline fused(cam, options);
+  std::mt19937 rng(6);
+  cv::Mat raw = random_raw(rng, 600, 1000);
+  for (int v = 0; v < 480; ++v)  // holes: a band, runs of 1-5 pixels, a wide gap
+    for (int u = 0; u < 640; ++u)
+      if (u < 8 || (u % 37) < (v % 5) + 1 || (u > 300 && u < 340)) raw.at<std::uint16_t>(v, u) = 2047;
+  const cv::Mat colour = random_colour(rng);
+  fused.process(raw, colour);
+  cv::Mat filled = fused.depth().clone();
+  for (int v = 0; v < 480; ++v) {
+    const float* z = fused.depth().ptr<float>(v);
+    for (int u = 0; u < 640; ++u) {
+      if (z[u] > 0) continue;
+      float f = 2.5f;
+      for (int k = 1; k <= 2; ++k) {
+        if (u - k >= 0 && z[u - k] > 0) {
+          f = z[u - k];
+          break;
+        }
+        if (u + k < 640 && z[u + k] > 0) {
+          f = z[u + k];
+          break;
+        }
+      }
+      filled.at<float>(v, u) = f;
+    }
+  }
+  const ColourRegistration plain(cam.ir, cam.rgb, cam.ir_to_rgb, false, 0, 0.0f);
+  cv::Mat expected;
+  plain.apply(filled, colour, expected);
+  EXPECT_EQ(max_abs_diff(fused.colour(), expected), 0.0);
+  EXPECT_THROW(ColourRegistration(cam.ir, cam.rgb, cam.ir_to_rgb, false, 0, -1.0f), std::invalid_argument);
 }
 
 TEST(DepthPipeline, RejectsWrongInput) {

@@ -52,14 +52,16 @@ TEST(DepthProjectStage, RegistrationLandsOnTheHandComputedPixel) {
   depth->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(0));
   depth->depth.at<float>(240, 400) = 2.0f;
   const auto rig = make_rig({hand_camera()});
-  StageRunner project(vision_registry(), "depth.project", {}, rig, 0);
+  StageRunner project(vision_registry(), "depth.project", {{"colour_hole_fill", 3}, {"colour_fallback_depth", 0}}, rig,
+                      0);
   const auto out = project.run<DepthFrame>(0, {depth, colour_frame(bgr)});
   ASSERT_TRUE(out->valid);
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 400), cv::Vec3b(0, 0, 255));
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 401), cv::Vec3b(0, 255, 0));
   EXPECT_EQ(out->bgr.at<cv::Vec3b>(240, 404), cv::Vec3b(0, 0, 0));  // 4 px from depth: black
   EXPECT_EQ(out->depth.at<float>(240, 401), 0.0f);                  // the depth keeps its hole
-  StageRunner no_fill(vision_registry(), "depth.project", {{"colour_hole_fill", 0}}, rig, 0);
+  StageRunner no_fill(vision_registry(), "depth.project", {{"colour_hole_fill", 0}, {"colour_fallback_depth", 0}}, rig,
+                      0);
   const auto plain = no_fill.run<DepthFrame>(0, {depth, colour_frame(bgr)});
   EXPECT_EQ(plain->bgr.at<cv::Vec3b>(240, 400), cv::Vec3b(0, 0, 255));
   EXPECT_EQ(plain->bgr.at<cv::Vec3b>(240, 401), cv::Vec3b(0, 0, 0));  // no depth: black
@@ -95,7 +97,8 @@ TEST(DepthProjectStage, RegisteredDepthTakesTheColourOfTheSamePixelUpToTheImages
   depth->valid = true;
   depth->depth = cv::Mat(480, 640, CV_32FC1, cv::Scalar(1.5));
   depth->depth.at<float>(0, 1) = 0.0f;
-  StageRunner project(vision_registry(), "depth.project", {{"colour_hole_fill", 0}}, make_rig({cam}), 0);
+  StageRunner project(vision_registry(), "depth.project", {{"colour_hole_fill", 0}, {"colour_fallback_depth", 0}},
+                      make_rig({cam}), 0);
   const auto out = project.run<DepthFrame>(0, {depth, frame});
   cv::Mat expected = bgr.clone();
   expected.at<cv::Vec3b>(0, 1) = {0, 0, 0};

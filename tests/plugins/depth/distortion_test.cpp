@@ -291,6 +291,7 @@ TEST(DepthPipeline, WithLensesEqualsTheSeparateSteps) {
   DepthPipelineOptions o;
   o.temporal_filter = false;
   o.colour_hole_fill = 0;
+  o.colour_fallback_depth = 0;
   DepthPipeline pipe(cam, o);
   cv::Mat raw(480, 640, CV_16UC1), colour(480, 640, CV_8UC3);
   cv::RNG rng(3);

@@ -112,6 +112,39 @@ TEST(EvalAccuracyStage, RmsAndTrackedFractionByHand) {
   EXPECT_NE(md.str().find("| Overall (X,Y,Z) | 0.193649 | 0.200000 | 0.158114 |"), std::string::npos) << md.str();
 }
 
+TEST(EvalAccuracyStage, OffTargetTicksAndTheirLongestRunByHand) {
+  // k0 measures at each tick; its measurements are 0.02, 0.5, 0.3, 0.02, 0.4 m from the truth:
+  // three beyond 0.1 m, the longest run two. The fused estimate is "measured" 0.2 m off once,
+  // and coasting 1 m off once (not a measurement: not counted).
+  TempDir dir;
+  StageRunner r(plugin_registry(kLib), "eval.accuracy", {{"label", "rf"}}, rig2(), -1, dir.path());
+  const double miss[] = {0.02, 0.5, 0.3, 0.02, 0.4};
+  for (int k = 0; k < 5; ++k) {
+    auto t = truth({1, 1, 0}, 0b01);
+    auto e = std::make_shared<TrackEstimate>();
+    e->valid = e->measured = true;
+    e->x.head<3>() = Eigen::Vector3d(1, 1, 0);
+    e->measurement = Eigen::Vector3d(1 + miss[k], 1, 0);  // k0's frame is the world's
+    e->truth = t;
+    auto f = std::make_shared<FusedEstimate>();
+    f->valid = true;
+    f->status = k == 3 ? TrackStatus::kCoasting : TrackStatus::kMeasured;
+    f->position = Eigen::Vector3d(1, 1, k == 1 ? 0.2 : (k == 3 ? 1.0 : 0.0));
+    f->truth = t;
+    r.tick(static_cast<std::uint64_t>(k), {{f}, {e, est(false, Eigen::Vector3d::Zero(), t)}});
+  }
+  r.finish();
+  std::ifstream in(dir.path() / "accuracy_rf.json");
+  const auto j = nlohmann::json::parse(in);
+  const auto& k0 = j.at("results").at("k0");
+  EXPECT_EQ(k0.at("off_target_ticks"), 3);
+  EXPECT_EQ(k0.at("off_target_longest_run"), 2);
+  EXPECT_EQ(j.at("results").at("k1").at("off_target_ticks"), 0);
+  const auto& fu = j.at("results").at("fused");
+  EXPECT_EQ(fu.at("off_target_ticks"), 1);
+  EXPECT_EQ(fu.at("off_target_longest_run"), 1);
+}
+
 TEST(EvalAccuracyStage, NeesAndMeasuredAndCoastingTicksByHand) {
   TempDir dir;
   StageRunner r(plugin_registry(kLib), "eval.accuracy", {{"label", "u"}}, rig2(), -1, dir.path());

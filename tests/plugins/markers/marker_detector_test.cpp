@@ -8,6 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 namespace rgbdflow::markers {
 namespace {
 
@@ -121,6 +124,71 @@ TEST(MarkerDetector, SingleBlobModeTakesTheLargestBlob) {
   // The largest yellow disc is the distractor 0.6 m right of the robot centre.
   const Eigen::Vector3d expected = Eigen::Vector3d(-0.2, 0.1, kZ) + Eigen::Vector3d(0.6, 0, 0);
   EXPECT_NEAR((d.pose.position - expected).norm(), 0.0, 0.002);
+}
+
+TEST(MarkerDetector, AMarkerWithoutDepthOnOneSideKeepsItsPointOnTheCentroidRay) {
+  // The left half of a marker has colour but no depth (a Kinect hole): its pixels still make the
+  // blob, the point is the disc centre's (the rays fitted over the right half and evaluated at the
+  // whole blob's centroid), and half of its pixels count as holes.
+  Scene s = robot_scene(1.0);
+  const Eigen::Vector2d c = pixel_of(s.front);
+  for (int v = 0; v < s.xyz.rows; ++v)
+    for (int u = 0; u < s.xyz.cols; ++u)
+      if (std::abs(v - c.y()) < 10 && u < c.x() && u > c.x() - 10) s.xyz.at<cv::Vec3f>(v, u) = cv::Vec3f(0, 0, 0);
+  MarkerDetector det;
+  const MarkerDetection& d = det.detect(s.colour, s.xyz);
+  ASSERT_TRUE(d.pose.valid);
+  EXPECT_NEAR((d.markers[0].point - s.front).norm(), 0.0, 0.002);
+  EXPECT_NEAR(d.markers[0].hole_fraction(), 0.5, 0.1);
+}
+
+TEST(MarkerDetector, FragmentsOfOneMarkerMerge) {
+  // A line of background colour 2 px wide splits the front marker in two: merged (gap 3 px) it is
+  // one blob of nearly the disc's area, at the disc's centre; with merge_gap 0, two.
+  Scene s = robot_scene(1.0);
+  const Eigen::Vector2d c = pixel_of(s.front);
+  const int u = static_cast<int>(std::lround(c.x()));
+  const int v = static_cast<int>(std::lround(c.y()));
+  cv::rectangle(s.colour, cv::Point(u, v - 10), cv::Point(u + 1, v + 10), cv::Scalar(90, 110, 120), cv::FILLED);
+  MarkerDetectorOptions o;
+  o.filter.close_size = 0;  // (a closing would bridge the line too)
+  MarkerDetector merged(o);
+  const MarkerDetection& d = merged.detect(s.colour, s.xyz);
+  ASSERT_TRUE(d.pose.valid);
+  EXPECT_NEAR((d.markers[0].pixel - c).norm(), 0.0, 0.6);
+  EXPECT_GT(d.markers[0].area, 0.7 * M_PI * 36);
+  o.filter.merge_gap = 0;
+  MarkerDetector apart(o);
+  const MarkerDetection& d2 = apart.detect(s.colour, s.xyz);
+  const auto near_front = std::count_if(d2.blobs.begin(), d2.blobs.end(),
+                                        [&](const Blob& b) { return (b.centroid - c).norm() < 8; });
+  EXPECT_EQ(near_front, 2);
+}
+
+TEST(MarkerDetector, BlobsOfAnotherSizeThanTheMarkersAreNoMarkers) {
+  // A yellow disc of 30 px radius at 2.5 m is 14 cm across on the plane: 12 disc areas of a 4 cm
+  // marker, beyond size_ratio_max; it stays a blob but has no marker point. With marker_radius 0
+  // (size unknown) it is a candidate again.
+  Scene s = robot_scene(1.0);
+  disc(s.colour, pixel_of(Eigen::Vector3d(0.4, -0.3, kZ)), 30.0, cv::Scalar(0, 255, 255));
+  MarkerDetector det;
+  const MarkerDetection& d = det.detect(s.colour, s.xyz);
+  expect_robot(d, s, 6);
+  const double metric_r = 30.0 * kZ / 525.0;
+  const auto big = std::find_if(d.blobs.begin(), d.blobs.end(), [](const Blob& b) { return b.area > 2000; });
+  ASSERT_NE(big, d.blobs.end());
+  const Marker& m = d.candidates[static_cast<std::size_t>(big - d.blobs.begin())];
+  EXPECT_FALSE(m.valid);
+  EXPECT_NEAR(m.metric_area, M_PI * metric_r * metric_r, 0.05 * M_PI * metric_r * metric_r);
+  // Ranked: the three markers (ratio about 0.4) come before the distractors that fail the size.
+  for (std::size_t i = 1; i < d.costs.size(); ++i) EXPECT_LE(d.costs[i - 1], d.costs[i]);
+  MarkerDetectorOptions o;
+  o.marker_radius = 0;
+  MarkerDetector unsized(o);
+  const MarkerDetection& d2 = unsized.detect(s.colour, s.xyz);
+  const auto big2 = std::find_if(d2.blobs.begin(), d2.blobs.end(), [](const Blob& b) { return b.area > 2000; });
+  ASSERT_NE(big2, d2.blobs.end());
+  EXPECT_TRUE(d2.candidates[static_cast<std::size_t>(big2 - d2.blobs.begin())].valid);
 }
 
 }  // namespace

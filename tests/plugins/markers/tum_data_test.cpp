@@ -1,7 +1,9 @@
-// Real Kinect v1 data: the first 10 frames of TUM freiburg1_xyz (data/tum_fr1_xyz/README.md: depth
+// Real Kinect v1 data: the first 50 frames of TUM freiburg1_xyz (data/tum_fr1_xyz/README.md: depth
 // PNG value / 5000 = metres, 0 = no data, registered to colour; a static office desk).
 #include <rgbdflow/depth/depth_pipeline.hpp>
 #include <rgbdflow/markers/marker_detector.hpp>
+
+#include "tum_truth.hpp"
 
 #include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
@@ -14,56 +16,9 @@
 namespace rgbdflow {
 namespace {
 
-const std::string kDir = std::string(RGBDFLOW_DATA_DIR) + "/tum_fr1_xyz/";
-
-struct FramePair {
-  double t_rgb;
-  std::string rgb, depth;
-};
-
-std::vector<FramePair> associations() {
-  std::ifstream in(kDir + "associations.txt");
-  std::vector<FramePair> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
-    FramePair f;
-    double t_depth;
-    ss >> f.t_rgb >> f.rgb >> t_depth >> f.depth;
-    out.push_back(f);
-  }
-  return out;
-}
-
-// Colour camera pose in the motion-capture world at time t (linear / slerp interpolation).
-struct GroundTruth {
-  std::vector<double> t;
-  std::vector<Eigen::Vector3d> p;
-  std::vector<Eigen::Quaterniond> q;
-  GroundTruth() {
-    std::ifstream in(kDir + "groundtruth.txt");
-    std::string line;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ss(line);
-      double ts, x, y, z, qx, qy, qz, qw;
-      ss >> ts >> x >> y >> z >> qx >> qy >> qz >> qw;
-      t.push_back(ts);
-      p.emplace_back(x, y, z);
-      q.emplace_back(qw, qx, qy, qz);
-    }
-  }
-  RigidTransform at(double ts) const {
-    const auto it = std::upper_bound(t.begin(), t.end(), ts);
-    const auto i = static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, it - t.begin()));
-    const double a = (ts - t[i - 1]) / (t[i] - t[i - 1]);
-    RigidTransform r;
-    r.R = q[i - 1].slerp(a, q[i]).normalized().toRotationMatrix();
-    r.T = (1 - a) * p[i - 1] + a * p[i];
-    return r;
-  }
-};
+using tum::associations;
+using tum::GroundTruth;
+const std::string& kDir = tum::kDir;
 
 CameraSpec tum_camera() {
   CameraSpec c;
@@ -75,7 +30,7 @@ CameraSpec tum_camera() {
 
 TEST(TumData, ValidFractionAndDepthRange) {
   const auto frames = associations();
-  ASSERT_EQ(frames.size(), 10u);
+  ASSERT_EQ(frames.size(), 50u);
   depth::DepthPipelineOptions o;
   o.lut.validity = false;  // keep every pixel with data, to compare with the PNG's own count
   o.lut.correction = false;
@@ -108,7 +63,7 @@ TEST(TumData, ValidFractionAndDepthRange) {
 }
 
 TEST(TumData, SingleBlobModeFollowsTheRedTapeDispenser) {
-  const auto frames = associations();
+  auto frames = associations();
   const GroundTruth gt;
   depth::DepthPipelineOptions o;
   o.lut.min_depth = 0.4;
@@ -117,9 +72,14 @@ TEST(TumData, SingleBlobModeFollowsTheRedTapeDispenser) {
   markers::MarkerDetectorOptions mo;
   mo.range = markers::red_range();
   mo.single_blob = true;
+  mo.filter.kernel_size = 5;  // as graphs/tum_dispenser.json: the object's colour fringes go
   markers::MarkerDetector detector(mo);
   std::vector<Eigen::Vector3d> world;
   int frame = 0;
+  // The frames before the dispenser reaches the image's left edge (frame 18 on): the detector alone
+  // searches each frame in full. The 50 frames through markers.detect, with its search window that
+  // follows the object while it is cut by the edge, are tests/e2e/real_data_test.cpp's.
+  frames.resize(18);
   for (const auto& f : frames) {
     const cv::Mat raw = cv::imread(kDir + f.depth, cv::IMREAD_UNCHANGED);
     const cv::Mat bgr = cv::imread(kDir + f.rgb, cv::IMREAD_COLOR);
@@ -142,7 +102,7 @@ TEST(TumData, SingleBlobModeFollowsTheRedTapeDispenser) {
   }
   // The dispenser is static: in the world frame (camera pose from groundtruth.txt) its point
   // must stay put while the camera moves about 12 cm (ground-truth rows nearest the first and last
-  // images: (1.3405, 0.6266, 1.6575) -> (1.2582, 0.6251, 1.5661)). A point that moved with the
+  // images: (1.3405, 0.6266, 1.6575) -> (1.2033, 0.6233, 1.5320)). A point that moved with the
   // camera would spread by about half of that around its mean, so 3 cm tells the two apart.
   ASSERT_EQ(world.size(), frames.size());
   EXPECT_GT((gt.at(frames.back().t_rgb).T - gt.at(frames.front().t_rgb).T).norm(), 0.1);

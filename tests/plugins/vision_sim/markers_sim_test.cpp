@@ -66,9 +66,14 @@ Projected project(const CameraSpec& cam, const Eigen::Vector3d& world, double ra
   return {cam.ir.project(p), 2.0 * radius * cam.ir.fx / p.z() * cos_view};
 }
 
-TEST(MarkersSim, FiveCameraLab600Ticks) {
+// The ideal sensor, and with a real lab's failure modes (RealismConfig::lab(): depth holes on the
+// markers too, distractors, highlights and white balance, motion blur), as in the main job.
+class MarkersSim : public ::testing::TestWithParam<bool> {};
+
+TEST_P(MarkersSim, FiveCameraLab600Ticks) {
   const std::vector<CameraSpec> cams = sim::default_lab_cameras();
   sim::SimConfig cfg;
+  if (GetParam()) cfg.realism = sim::RealismConfig::lab();
   sim::MultiKinectSimulator simulator(cfg, cams);
   const auto rig = make_rig(cams);
   std::vector<std::unique_ptr<StageRunner>> depth, detect;
@@ -164,7 +169,10 @@ TEST(MarkersSim, FiveCameraLab600Ticks) {
   EXPECT_EQ(false_reports, 0);
 }
 
-TEST(MarkersSim, NoMarkerReportedWithoutTheRobot) {
+INSTANTIATE_TEST_SUITE_P(Realism, MarkersSim, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "LabFailureModes" : "IdealSensor"; });
+
+TEST(MarkersSimScene, NoMarkerReportedWithoutTheRobot) {
   const std::vector<CameraSpec> cams = sim::default_lab_cameras();
   sim::SimConfig cfg;
   cfg.render_robot = false;

@@ -1,4 +1,4 @@
-// The TUM sample (first 10 frames of freiburg1_xyz; data/tum_fr1_xyz/README.md: depth PNG / 5000 =
+// The TUM sample (first 50 frames of freiburg1_xyz; data/tum_fr1_xyz/README.md: depth PNG / 5000 =
 // metres, 0 = no data, registered to colour) through depth.pipeline and markers.detect in
 // single-blob mode on the red tape dispenser.
 #include "plugin_registry.hpp"
@@ -55,7 +55,7 @@ std::shared_ptr<RgbdFrame> tum_frame(const std::pair<std::string, std::string>& 
 
 TEST(TumStages, ValidFractionAndDepthRangeThroughDepthPipeline) {
   const auto list = frames();
-  ASSERT_EQ(list.size(), 10u);
+  ASSERT_EQ(list.size(), 50u);
   // A rig that does not know the data is TUM: the stage follows the frame's own description.
   CameraSpec kinect_rig_camera = tum_camera();
   kinect_rig_camera.depth_scale = 0.0;
@@ -109,7 +109,7 @@ TEST(TumStages, SingleBlobFindsTheRedTapeDispenserOnEveryFrame) {
     }
     ++t;
   }
-  EXPECT_EQ(t, 10u);
+  EXPECT_EQ(t, 50u);
 }
 
 }  // namespace

@@ -85,6 +85,7 @@ class DepthPipelineCuda {
   float R_[9]{}, T_[3]{}, fx_ = 0, fy_ = 0, cx_ = 0, cy_ = 0;
   bool identity_ = false;
   int hole_fill_ = 0;
+  float fallback_depth_ = 0.0f;
   // pinned host
   std::uint16_t* h_raw_ = nullptr;
   std::uint8_t* h_colour_in_ = nullptr;

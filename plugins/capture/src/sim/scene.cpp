@@ -23,6 +23,21 @@ std::vector<Obstacle> SceneConfig::default_obstacles() {
   };
 }
 
+std::vector<Obstacle> SceneConfig::distractors(const Eigen::Vector3d& room) {
+  const double X = room.x(), Y = room.y();
+  return {
+      // A yellow bin in the south-east corner.
+      Obstacle{{X - 0.55, 0.2, 0.0}, {X - 0.2, 0.55, 0.45}, {20, 190, 225}},
+      // A yellow poster on the west wall.
+      Obstacle{{0.0, 0.4 * Y, 1.0}, {0.005, 0.6 * Y, 1.7}, {60, 200, 230}},
+      // A strip of yellow floor tape along the south wall.
+      Obstacle{{0.35 * X, 0.15, 0.0}, {0.65 * X, 0.2, 0.002}, {30, 200, 230}},
+      // A marker-sized square of the same tape inside the default loop, a few cm from the body of
+      // a robot on the subcircular path's north side.
+      Obstacle{{0.575 * X, 0.725 * Y, 0.0}, {0.575 * X + 0.07, 0.725 * Y + 0.07, 0.002}, {30, 200, 230}},
+  };
+}
+
 std::array<Eigen::Vector3d, 3> RobotGeometry::marker_points() const {
   std::array<Eigen::Vector3d, 3> p;
   for (int i = 0; i < 3; ++i)

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -18,6 +19,8 @@ namespace {
 
 constexpr std::uint8_t kBlocked = 1;  // no return: grazing incidence or projector shadow
 constexpr std::uint8_t kOverlap = 2;  // surface also seen by another camera (interference)
+constexpr std::uint8_t kDark = 4;     // dark surface: loses returns in clusters (realism)
+constexpr std::uint8_t kShiny = 8;    // shiny marker tape: loses returns in clusters (realism)
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 constexpr int kNoisePool = 1 << 16;    // entries of the per-row noise pools (plus one row)
@@ -26,7 +29,10 @@ constexpr int kClusterMarginX = 128;   // horizontal offset range of the cluster
 constexpr int kClusterRowsFactor = 3;  // cluster pool height: 3 image heights
 
 // Streams of per-row offsets, hashed with (camera seed, tick, row).
-enum Stream : std::uint64_t { kDisparity = 1, kLateral = 2, kColour = 3, kCluster = 4 };
+enum Stream : std::uint64_t { kDisparity = 1, kLateral = 2, kColour = 3, kCluster = 4, kSurfaceHoles = 5 };
+
+// 8-bit luma (BT.601) of a BGR albedo.
+inline double luma(const Eigen::Vector3d& bgr) { return 0.114 * bgr[0] + 0.587 * bgr[1] + 0.299 * bgr[2]; }
 
 // Per-pixel rays of one camera: the world direction of pixel (u, v) is a0 + u au + v av, scaled
 // so its camera-frame z is 1; the ray parameter is then the depth along the optical axis. With a
@@ -240,6 +246,9 @@ struct MultiKinectSimulator::CameraState {
   std::vector<std::uint8_t> cluster_pool;  // (3 h) x (w + margin) cluster thresholds
   int cluster_stride = 0;
   std::uint8_t cluster_threshold = 0;  // interference_rate * 256
+  std::uint8_t dark_threshold = 0;     // realism: dark_hole_rate * 256
+  std::uint8_t shiny_threshold = 0;    // realism: marker_hole_rate * 256
+  std::array<double, 3> gain{1.0, 1.0, 1.0};  // realism: the camera's white balance, B G R
   std::array<float, 4> bias{};         // b(z) = sum bias[i] z^i
   std::array<float, KinectDisparityModel::kLevels> depth_lut{};
   float bf = 0, doff = 0;
@@ -249,6 +258,21 @@ struct MultiKinectSimulator::CameraState {
   std::vector<std::uint8_t> row_flags;
   bool robot_overlap = false;  // robot also seen by another camera
 };
+
+RealismConfig RealismConfig::lab() {
+  RealismConfig r;
+  r.invalid_band_px = 8;
+  r.dark_luminance = 80;
+  r.dark_hole_rate = 0.3;
+  r.marker_hole_rate = 0.12;
+  r.specular = 0.5;
+  r.specular_exponent = 12;
+  r.white_balance = 0.05;
+  r.exposure_s = 0.015;
+  r.blur_samples = 3;
+  r.distractors = true;
+  return r;
+}
 
 bool LightingSchedule::light_on(double t) const {
   for (const auto& [t0, t1] : off_intervals)
@@ -266,6 +290,15 @@ MultiKinectSimulator::MultiKinectSimulator(SimConfig config, std::vector<CameraS
       trajectory_(config_.motion, config_.robot, config_.seed) {
   if (cameras_.empty()) throw std::invalid_argument("MultiKinectSimulator: no cameras");
   if (!(config_.fps > 0)) throw std::invalid_argument("MultiKinectSimulator: fps must be > 0");
+  const RealismConfig& real = config_.realism;
+  if (real.invalid_band_px < 0 || !(real.dark_hole_rate >= 0 && real.dark_hole_rate <= 1) ||
+      !(real.marker_hole_rate >= 0 && real.marker_hole_rate <= 1) || !(real.specular >= 0) ||
+      !(real.white_balance >= 0 && real.white_balance < 0.5) || !(real.exposure_s >= 0) || real.blur_samples < 1)
+    throw std::invalid_argument(
+        "MultiKinectSimulator: realism needs invalid_band_px >= 0, hole rates in [0, 1], specular >= 0, white_balance "
+        "in [0, 0.5), exposure_s >= 0 and blur_samples >= 1");
+  if (real.distractors)
+    for (const Obstacle& d : SceneConfig::distractors(config_.scene.room_size)) config_.scene.obstacles.push_back(d);
   const double cos_grazing = std::cos(config_.grazing_limit_deg * M_PI / 180.0);
   const int n = static_cast<int>(cameras_.size());
   states_.resize(n);
@@ -313,11 +346,16 @@ MultiKinectSimulator::MultiKinectSimulator(SimConfig config, std::vector<CameraS
           int ax = 0;
           blocked |= ray_box(s.projector, e, ob.min, ob.max, &ax) < 0.999;
         }
-        s.flags_static[i] = blocked ? kBlocked : 0;
+        s.flags_static[i] = (blocked ? kBlocked : 0) | (luma(hit.bgr) < real.dark_luminance ? kDark : 0);
       }
     s.z_work = s.z_static;
     s.flags_work = s.flags_static;
 
+    // The camera's white balance (realism): a fixed gain per colour channel.
+    if (real.white_balance > 0) {
+      detail::Rng wb(detail::hash_combine(s.seed, 0x77686974ull));
+      for (double& g : s.gain) g = std::clamp(1.0 + real.white_balance * wb.normal(), 0.5, 1.5);
+    }
     // Static colour background, lit and unlit.
     const std::size_t nrgb = static_cast<std::size_t>(s.rw) * s.rh;
     s.t_rgb.resize(nrgb);
@@ -334,8 +372,8 @@ MultiKinectSimulator::MultiKinectSimulator(SimConfig config, std::vector<CameraS
         const double lambert = std::max(0.0, hit.normal.dot((config_.scene.light_position - p).normalized()));
         const double level = config_.scene.ambient + config_.scene.diffuse * lambert;
         for (int k = 0; k < 3; ++k) {
-          on[3 * u + k] = to_u8(hit.bgr[k] * level);
-          off[3 * u + k] = to_u8(hit.bgr[k] * config_.lighting.off_level);
+          on[3 * u + k] = to_u8(hit.bgr[k] * level * s.gain[k]);
+          off[3 * u + k] = to_u8(hit.bgr[k] * config_.lighting.off_level * s.gain[k]);
         }
       }
     }
@@ -363,6 +401,8 @@ MultiKinectSimulator::MultiKinectSimulator(SimConfig config, std::vector<CameraS
             cells[static_cast<std::size_t>(y / kClusterCell) * cells_x + x / kClusterCell];
     s.cluster_threshold =
         static_cast<std::uint8_t>(std::clamp(std::lround(cam.sim.interference_rate * 256.0), 0L, 255L));
+    s.dark_threshold = static_cast<std::uint8_t>(std::clamp(std::lround(real.dark_hole_rate * 256.0), 0L, 255L));
+    s.shiny_threshold = static_cast<std::uint8_t>(std::clamp(std::lround(real.marker_hole_rate * 256.0), 0L, 255L));
     s.colour_offsets.resize(s.rh);
     s.row_z.resize(s.w);
     s.row_flags.resize(s.w);
@@ -546,6 +586,11 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
       const Eigen::Vector3d op = rp.to_robot(s.projector);
       const FrameRays rays(s.ir, Rt);  // robot frame, camera z = 1
       const std::uint8_t robot_flags = s.robot_overlap ? kOverlap : 0;
+      const RobotGeometry& geo = config_.robot;
+      const double dark = config_.realism.dark_luminance;
+      const std::uint8_t surface[3] = {static_cast<std::uint8_t>(luma(geo.side_bgr) < dark ? kDark : 0),
+                                       static_cast<std::uint8_t>(luma(geo.top_bgr) < dark ? kDark : 0),
+                                       static_cast<std::uint8_t>(config_.realism.marker_hole_rate > 0 ? kShiny : 0)};
       for (int v = r.y; v < r.y + r.height; ++v)
         for (int u = r.x; u < r.x + r.width; ++u) {
           const std::size_t i = static_cast<std::size_t>(v) * s.w + u;
@@ -555,7 +600,8 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
           const double t = cast_robot(rp, o, d, &part, &nr);
           if (t < s.z_work[i]) {
             s.z_work[i] = static_cast<float>(t);
-            s.flags_work[i] = robot_flags | (std::abs(nr.dot(d)) < cos_grazing * d.norm() ? kBlocked : 0);
+            s.flags_work[i] = robot_flags | (std::abs(nr.dot(d)) < cos_grazing * d.norm() ? kBlocked : 0) |
+                              surface[part == RobotPart::side ? 0 : (part == RobotPart::top ? 1 : 2)];
           }
           const Eigen::Vector3d p = o + double(s.z_work[i]) * d;
           int ax = 0;
@@ -574,6 +620,11 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
   const std::uint8_t thr = s.cluster_threshold;
   const int cl_ox = row_offset(s.seed, tick, -1, kCluster, kClusterMarginX);
   const int cl_oy = row_offset(s.seed, tick, -2, kCluster, (kClusterRowsFactor - 1) * s.h);
+  // Dark and shiny surfaces' holes: the same cluster pool at another per-tick offset.
+  const int sh_ox = row_offset(s.seed, tick, -1, kSurfaceHoles, kClusterMarginX);
+  const int sh_oy = row_offset(s.seed, tick, -2, kSurfaceHoles, (kClusterRowsFactor - 1) * s.h);
+  const std::uint8_t thr_dark = s.dark_threshold, thr_shiny = s.shiny_threshold;
+  const int band = std::min(config_.realism.invalid_band_px, s.w);
   const int w = s.w;
   for (int v = 0; v < s.h; ++v) {
     const float* zr = &s.z_work[static_cast<std::size_t>(v) * w];
@@ -581,6 +632,7 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
     const float* dn = &s.disparity_pool[row_offset(s.seed, tick, v, kDisparity, kNoisePool)];
     const std::int8_t* lj = &s.lateral_pool[row_offset(s.seed, tick, v, kLateral, kNoisePool)];
     const std::uint8_t* cl = &s.cluster_pool[static_cast<std::size_t>(v + cl_oy) * s.cluster_stride + cl_ox];
+    const std::uint8_t* sh = &s.cluster_pool[static_cast<std::size_t>(v + sh_oy) * s.cluster_stride + sh_ox];
     auto* raw = f.raw_disparity.ptr<std::uint16_t>(v);
     // (a) lateral error: gather at the jittered pixel (scalar), (b) the disparity model,
     // branch-free so it vectorises, (c) depth by lookup.
@@ -600,11 +652,13 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
       const int fl = gf[u];
       const int in_range = static_cast<int>(z >= zmin) & static_cast<int>(z <= zmax) &
                            static_cast<int>(static_cast<unsigned>(k) <= 2046u);
-      const int dropped = (fl & kBlocked) | ((fl >> 1) & static_cast<int>(cl[u] < thr));
+      const int dropped = (fl & kBlocked) | ((fl >> 1) & static_cast<int>(cl[u] < thr)) |
+                          ((fl >> 2) & static_cast<int>(sh[u] < thr_dark)) | ((fl >> 3) & static_cast<int>(sh[u] < thr_shiny));
       const int ok = in_range & (dropped ^ 1);  // 1: a disparity is delivered
       raw[u] = static_cast<std::uint16_t>(KinectDisparityModel::kNoDisparity +
                                           ok * (k - KinectDisparityModel::kNoDisparity));
     }
+    for (int u = 0; u < band; ++u) raw[u] = KinectDisparityModel::kNoDisparity;  // the invalid band
     if (config_.emit_depth_m) {
       float* dm = f.depth_m.ptr<float>(v);
       for (int u = 0; u < w; ++u) dm[u] = s.depth_lut[raw[u]];
@@ -624,30 +678,68 @@ void MultiKinectSimulator::render_camera(int c, std::uint64_t tick, const Ground
     for (int i = 0; i < rowlen; ++i) dst[i] = static_cast<std::uint8_t>(std::min(std::max(src[i] + nz[i], 0), 255));
   }
   if (config_.render_robot) {
-    double z_near = 1.0;
-    const cv::Rect r = robot_region(s.rgb, s.rw, s.rh, rp, &z_near);
-    const Eigen::Vector3d o = rp.to_robot(s.rgb.origin);
-    const FrameRays rays(s.rgb, Rt);
-    const Eigen::Vector3d light_r = rp.to_robot(config_.scene.light_position);
+    // Motion blur (realism): the robot at `samples` instants over the exposure, centred on the
+    // frame's; each colour pixel averages what it sees at each (the robot or the background).
+    const RealismConfig& real = config_.realism;
+    const int samples = real.exposure_s > 0 ? std::max(real.blur_samples, 1) : 1;
+    // Per instant: the robot's pose, and the camera and the light in the robot's frame.
+    struct Instant {
+      std::optional<RobotPose> pose;
+      Eigen::Matrix3d world_to_robot;
+      Eigen::Vector3d camera, light;
+    };
+    std::array<Instant, 8> instants;
+    const int ns = std::min(samples, static_cast<int>(instants.size()));
+    cv::Rect r;
+    for (int k = 0; k < ns; ++k) {
+      const double dt = ns > 1 ? real.exposure_s * (static_cast<double>(k) / (ns - 1) - 0.5) : 0.0;
+      Instant& in = instants[k];
+      in.pose.emplace(config_.robot, ns > 1 ? trajectory_.at(f.stamp + dt) : gt);
+      in.world_to_robot = in.pose->R.transpose();
+      in.camera = in.pose->to_robot(s.rgb.origin);
+      in.light = in.pose->to_robot(config_.scene.light_position);
+      double z_near = 1.0;
+      r |= robot_region(s.rgb, s.rw, s.rh, *in.pose, &z_near);
+    }
     const RobotGeometry& g = config_.robot;
     for (int v = r.y; v < r.y + r.height; ++v) {
       std::uint8_t* dst = f.bgr.ptr<std::uint8_t>(v);
+      const std::uint8_t* back = bg.ptr<std::uint8_t>(v);
       const std::int16_t* nz = &s.colour_pool[s.colour_offsets[v]];
       for (int u = r.x; u < r.x + r.width; ++u) {
-        const Eigen::Vector3d d = rays.dir(u, v);
-        RobotPart part = RobotPart::none;
-        Eigen::Vector3d nr;
-        const double t = cast_robot(rp, o, d, &part, &nr);
-        if (!(t < s.t_rgb[static_cast<std::size_t>(v) * s.rw + u])) continue;
-        const Eigen::Vector3d p = o + t * d;
-        const double level =
-            light ? config_.scene.ambient + config_.scene.diffuse * std::max(0.0, nr.dot((light_r - p).normalized()))
-                  : config_.lighting.off_level;
-        const Eigen::Vector3d& albedo =
-            part == RobotPart::marker ? g.markers.bgr : (part == RobotPart::top ? g.top_bgr : g.side_bgr);
-        for (int k = 0; k < 3; ++k)
-          dst[3 * u + k] = static_cast<std::uint8_t>(
-              std::clamp(static_cast<int>(std::lround(albedo[k] * level)) + nz[3 * u + k], 0, 255));
+        const float t_bg = s.t_rgb[static_cast<std::size_t>(v) * s.rw + u];
+        const Eigen::Vector3d ray = s.rgb.dir(u, v);
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        int hits = 0;
+        for (int k = 0; k < ns; ++k) {
+          const Instant& in = instants[k];
+          const Eigen::Vector3d& o = in.camera;
+          const Eigen::Vector3d d = in.world_to_robot * ray;
+          RobotPart part = RobotPart::none;
+          Eigen::Vector3d nr;
+          const double t = cast_robot(*in.pose, o, d, &part, &nr);
+          if (!(t < t_bg)) {
+            for (int c = 0; c < 3; ++c) acc[c] += back[3 * u + c];
+            continue;
+          }
+          ++hits;
+          const Eigen::Vector3d p = o + t * d;
+          const Eigen::Vector3d to_light = (in.light - p).normalized();
+          const double level = light ? config_.scene.ambient + config_.scene.diffuse * std::max(0.0, nr.dot(to_light))
+                                     : config_.lighting.off_level;
+          const Eigen::Vector3d& albedo =
+              part == RobotPart::marker ? g.markers.bgr : (part == RobotPart::top ? g.top_bgr : g.side_bgr);
+          double highlight = 0.0;  // the marker tape's specular highlight (white), room light only
+          if (part == RobotPart::marker && light && real.specular > 0) {
+            const Eigen::Vector3d mirror = 2.0 * nr.dot(to_light) * nr - to_light;
+            highlight = real.specular * std::pow(std::max(0.0, mirror.dot(-d.normalized())), real.specular_exponent);
+          }
+          for (int c = 0; c < 3; ++c) acc[c] += (albedo[c] * level + 255.0 * highlight) * s.gain[c];
+        }
+        if (hits == 0) continue;
+        for (int c = 0; c < 3; ++c)
+          dst[3 * u + c] = static_cast<std::uint8_t>(
+              std::clamp(static_cast<int>(std::lround(acc[c] / ns)) + nz[3 * u + c], 0, 255));
       }
     }
   }

@@ -30,7 +30,7 @@ class BaselineMarkers {
   void open();
   void close();
   int components();
-  void blobs(int n);
+  void blobs(int n, const cv::Mat& xyz);
   const markers::MarkerDetection& pose(const cv::Mat& xyz);
 
   const cv::Mat& mask() const { return mask_; }

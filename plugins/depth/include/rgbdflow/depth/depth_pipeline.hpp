@@ -41,6 +41,8 @@ struct DepthPipelineOptions {
   unsigned outputs = kOutputAll;  // DepthOutput bits
   int colour_hole_fill = 3;       // ColourRegistration's hole fill, px along a row (0: none,
                                   // the paper's registration); depth.pipeline's default
+  double colour_fallback_depth = 2.5;  // m: ColourRegistration's fallback depth for the pixels
+                                       // the fill does not reach (0: they stay black)
 };
 
 class DepthPipeline {

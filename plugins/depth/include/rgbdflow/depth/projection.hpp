@@ -14,16 +14,19 @@
 // depth pixel p_rgb = R p + T (ir_to_rgb), projected with the RGB intrinsics (through the RGB
 // lens where it has distortion) and sampled NEAREST
 // (u' = floor(x + 0.5)). Pixels behind the RGB camera or projecting outside the colour image are
-// black (0, 0, 0), and so are pixels without valid depth, except in small holes: with a hole fill
-// of r pixels, a pixel without depth is registered with the depth of the nearest valid pixel of
-// its row at most r pixels away. The depth and xyz keep their holes; only the colour is filled.
-// Why: the Kinect loses depth in small clusters (IR interference between cameras, speckle) where
-// the colour camera still sees the surface, and a marker bitten by such a hole loses part of its
-// rim, which moves its centroid by a pixel or more. A neighbour's depth differs from the missing
-// one by at most the local relief, and the colour lookup moves by f_rgb |T| |1/z - 1/z'|: 0.4 px
-// for a 0.3 m step at 3 m with the Kinect's 2.5 cm IR-RGB baseline. Row-wise, so the fused
-// single-pass pipeline keeps one row in cache, and the holes of the Kinect are no wider than a
-// few pixels along rows.
+// black (0, 0, 0). A pixel without valid depth is registered with the depth of the nearest valid
+// pixel of its row at most hole_fill pixels away, else at a nominal fallback depth (either may be
+// off: then it is black). The depth and xyz keep their holes; only the colour is filled.
+// Why: a marker's pixels are its colour pixels, whether or not the Kinect measured their depth.
+// It loses depth in clusters (IR interference between cameras, speckle), in the projector's
+// shadow beside near objects, on dark and shiny surfaces and in the invalid band at the image's
+// left edge, where the colour camera still sees the surface; a blob segmented only where depth
+// exists falls apart into fragments there (on the real TUM frames, 26-42 px fragments of a
+// 1,900 px blob). A neighbour's depth differs from the missing one by at most the local relief,
+// and the colour lookup moves by f_rgb |T| |1/z - 1/z'|: 0.4 px for a 0.3 m step at 3 m with the
+// Kinect's 2.5 cm IR-RGB baseline; the fallback (2.5 m by default) puts it within 2-3 px for any
+// depth of 1.5-5 m. Registered data (identity) needs no depth at all: with a fill, every pixel
+// has its colour. Row-wise, so the fused single-pass pipeline keeps one row in cache.
 //
 // Why colour is brought to the depth grid (and not depth to the colour grid): the markers are
 // then found on the depth grid, so each marker pixel's 3D point is simply the xyz of the same
@@ -71,11 +74,14 @@ class ColourRegistration {
  public:
   // depth_grid: the depth image's intrinsics; rgb: the colour camera's. `identity` (TUM data,
   // depth already registered) skips the projection: colour at the same pixel where depth is
-  // valid (or filled), black elsewhere; it then requires depth_grid's size to equal rgb's.
+  // valid (or filled: everywhere with a fallback depth), black elsewhere; it then requires depth_grid's size to equal rgb's.
   // hole_fill: the largest distance along a row, in pixels, from a pixel without depth to the
-  // valid pixel whose depth registers it (0: no fill). Throws std::invalid_argument when negative.
+  // valid pixel whose depth registers it (0: no fill). fallback_depth: the depth, m, at which a
+  // pixel without depth that the fill does not reach is registered (0: it stays black), so that
+  // every pixel the colour camera sees has its colour (markers are segmented on colour, with or
+  // without depth). Throws std::invalid_argument when either is negative.
   ColourRegistration(const Intrinsics& depth_grid, const Intrinsics& rgb, const RigidTransform& ir_to_rgb,
-                     bool identity = false, int hole_fill = 0);
+                     bool identity = false, int hole_fill = 0, float fallback_depth = 0.0f);
 
   // depth CV_32FC1 (m), colour CV_8UC3 of the RGB intrinsics' size; out CV_8UC3 on the depth grid.
   void apply(const cv::Mat& depth, const cv::Mat& colour, cv::Mat& out) const;
@@ -95,6 +101,9 @@ class ColourRegistration {
 
   bool identity() const { return identity_; }
   int hole_fill() const { return hole_fill_; }
+  float fallback_depth() const { return fallback_; }
+  // Whether pixels without depth are registered (a hole fill or a fallback depth).
+  bool fills() const { return hole_fill_ > 0 || fallback_ > 0.0f; }
   // True when the projection goes through per-pixel rays and the RGB lens (a distorted depth
   // grid or colour camera); the GPU twin supports only the pinhole projection.
   bool lens() const { return lens_; }
@@ -127,6 +136,7 @@ class ColourRegistration {
   float dist_[5]{};
   float r2_max_ = 0;
   int hole_fill_ = 0;
+  float fallback_ = 0.0f;
 };
 
 }  // namespace rgbdflow::depth

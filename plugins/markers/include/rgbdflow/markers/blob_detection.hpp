@@ -61,6 +61,14 @@ struct BlobFilter {
   // of 640 gave a 3D point 5-20 mm off, with nothing in the blob to tell. 0 keeps them. 2 by
   // default (markers.detect's default): the outermost pixel and the one the opening may clear.
   int border_margin = 2;
+  // Fragments of one blob (each of at least min_area pixels) whose bounding boxes come within
+  // this many pixels of each other merge into one blob before the filter (a marker split by a
+  // highlight or a thin occluder's edge); smaller specks are not merged. 0 keeps them apart. 3 by default (markers.detect's default): well below the gap between two
+  // markers of the triangle at the rig's farthest range (about 20 px at 4.5 m).
+  int merge_gap = 3;
+  // Keep the blobs cut by the image's edge (Blob::cut) instead of rejecting them: set by the
+  // detector in single-blob mode, where a cut blob is still the object (ranked after whole ones).
+  bool keep_cut = false;
 };
 
 struct Blob {
@@ -68,6 +76,7 @@ struct Blob {
   double area = 0;                 // m00, pixels
   cv::Rect box;                    // full-image pixels
   int label = 0;                   // label in BlobDetector::labels() (within the search window)
+  bool cut = false;                // within border_margin of the image's edge (kept with keep_cut)
 };
 
 // Centroid of a blob's convex hull, in the coordinates of `labels`: the hull of the leftmost and
@@ -83,9 +92,12 @@ bool hull_centroid(const cv::Mat& labels, int label, const cv::Rect& box, std::v
 // centroids (the hull's with filter.hull_centroid) and boxes are in image pixels, labels those of
 // `labels`. points and hull are scratch. One copy for every detector (BlobDetector, the GPU mask
 // detector, the OpenCV baseline).
-void accepted_blobs(const BlobFilter& filter, int n, const cv::Mat& labels, const cv::Mat& stats,
-                    const cv::Mat& centroids, cv::Point offset, cv::Size image, std::vector<cv::Point>& points,
-                    std::vector<cv::Point>& hull, std::vector<Blob>& out);
+// Fragments within filter.merge_gap pixels of each other, and at one depth in `xyz` (CV_32FC3 of
+// the image's size; empty: no depth check), are merged first (their pixels relabelled in
+// `labels`, their stats and centroids united in place).
+void accepted_blobs(const BlobFilter& filter, int n, cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids,
+                    cv::Point offset, cv::Size image, std::vector<cv::Point>& points, std::vector<cv::Point>& hull,
+                    std::vector<Blob>& out, const cv::Mat& xyz = cv::Mat());
 
 // Owns the buffers of the segmentation, allocated for one image size and reused.
 class BlobDetector {
@@ -93,8 +105,9 @@ class BlobDetector {
   BlobDetector(const HsvRange& range = {}, const BlobFilter& filter = {});
 
   // Accepted blobs of bgr inside `window` (clipped to the image; an empty rect = whole image),
-  // sorted by decreasing area. The returned reference stays valid until the next call.
-  const std::vector<Blob>& detect(const cv::Mat& bgr, cv::Rect window = {});
+  // sorted by decreasing area; xyz (optional, of bgr's size) tells fragments at other depths apart.
+  // The returned reference stays valid until the next call.
+  const std::vector<Blob>& detect(const cv::Mat& bgr, cv::Rect window = {}, const cv::Mat& xyz = cv::Mat());
 
   const cv::Mat& mask() const { return mask_; }      // full size; valid inside window()
   const cv::Mat& labels() const { return labels_; }  // CV_32S, full size; valid inside window()

@@ -75,8 +75,33 @@ void declare_detector_params(StageSpec<O>& s) {
       .maximum(1)
       .describe("blob area / bounding-box area, at least");
   s.param("max_aspect", &D::filter, &BlobFilter::max_aspect).minimum(1).describe("bounding-box aspect ratio, at most");
+  s.param("merge_gap", &D::filter, &BlobFilter::merge_gap)
+      .minimum(0)
+      .maximum(16)
+      .describe("fragments whose boxes come within this many px merge into one blob (0 = off)");
   s.param("tolerance", &D::tolerance).exclusive_minimum(0).describe("allowed error per triangle side, m");
-  s.param("max_candidates", &D::max_candidates).minimum(3).describe("largest blobs tried for the triangle");
+  s.param("max_candidates", &D::max_candidates).minimum(3).describe("best-ranked blobs tried for the triangle");
+  s.param("min_depth_pixels", &D::min_depth_pixels)
+      .minimum(1)
+      .describe("fewest blob pixels with depth that give a marker its 3D point (median depth)");
+  s.param("marker_radius", &D::marker_radius)
+      .minimum(0)
+      .describe("marker disc radius, m: blobs of another size on the surface are no markers (0 = unknown)");
+  s.param("size_ratio_min", &D::size_ratio_min)
+      .minimum(0)
+      .describe("smallest blob area on the surface, in disc areas pi r^2 (foreshortening)");
+  s.param("size_ratio_max", &D::size_ratio_max).minimum(0).describe("largest blob area on the surface, in disc areas");
+  s.param("max_area_spread", &D::max_area_spread)
+      .minimum(0)
+      .describe(
+          "largest / smallest of the three markers' areas on the surface, at most (a partly hidden marker: no "
+          "measurement; 0 = off)");
+  s.rule("/max_area_spread", "max_area_spread = 0 or max_area_spread >= 1",
+         [](const D& o) { return o.max_area_spread == 0 || o.max_area_spread >= 1; });
+  s.rule("/s_max", "s_min <= s_max and v_min <= v_max",
+         [](const D& o) { return o.range.s_min <= o.range.s_max && o.range.v_min <= o.range.v_max; });
+  s.rule("/size_ratio_max", "size_ratio_min <= size_ratio_max",
+         [](const D& o) { return o.size_ratio_min <= o.size_ratio_max; });
 }
 
 // A detection as the pose measured this tick: valid with the pose and the markers used when the
@@ -87,7 +112,7 @@ inline void fill_pose_measurement(const MarkerDetection& d, PoseMeasurement& out
   out.position = d.pose.position;
   out.rotation = d.pose.orientation;
   out.markers.reserve(d.markers.size());
-  for (const auto& m : d.markers) out.markers.push_back({m.valid, m.pixel, m.area, m.point});
+  for (const auto& m : d.markers) out.markers.push_back({m.valid, m.pixel, m.area, m.point, m.hole_fraction()});
 }
 
 }  // namespace markers

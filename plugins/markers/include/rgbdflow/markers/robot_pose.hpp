@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -27,15 +28,28 @@ struct Marker {
   Eigen::Vector3d point{0, 0, 0};  // camera frame, m
   int depth_pixels = 0;            // blob pixels with valid depth used for the point
   bool valid = false;              // a 3D point exists
+  // The blob's area on the surface, m^2, seen square-on: area times the solid angle of a pixel
+  // at the blob's depth (from the xyz image's rays); 0 without a point.
+  double metric_area = 0;
+  // The share of the blob's pixels without depth (0..1): the depth holes its point is made without.
+  double hole_fraction() const { return area > 0 ? std::clamp(1.0 - depth_pixels / area, 0.0, 1.0) : 1.0; }
 };
 
-// The blob's 3D point, robust to the background that mixes into its edge pixels: the median z
-// of the blob's pixels (label == blob.label inside blob.box of `labels`) that have valid depth,
-// placed on the blob's mean viewing ray. The ray is the mean of (x/z, y/z) over the same pixels,
-// which for a pinhole grid is exactly the ray through their centroid, and needs no intrinsics.
-// A plain mean of the blob's xyz lands 5-14 cm behind the surface (docs/algorithms.md §7).
+// The blob's 3D point. A marker's pixels are its colour pixels, with or without depth: the depth
+// is the median z of those that have it (label == blob.label inside blob.box of `labels`, xyz
+// z > 0) and lie within 8 cm plus four sigmas of the axial noise (5.7 mm z^2) behind the 20th
+// percentile of them (the foreground: a blob's edge pixels may see the background behind the
+// object), robust to the holes; at least
+// `min_depth_pixels` of them, else no point (valid = false). The point lies on the ray through
+// the blob's centroid (Marker::pixel): the rays (x/z, y/z) of the pixels with depth are fitted by
+// least squares as an affine function of (u, v), exact for a pinhole grid and within a small
+// fraction of a pixel for a lens over a blob's extent, and evaluated at the centroid; so a hole
+// in one side of the blob does not pull its point towards the other side, and no intrinsics
+// are needed. Pixels with depth along a single row or column (no 2D fit) take their mean ray. A
+// plain mean of the blob's xyz lands 5-14 cm behind the surface (docs/algorithms.md §7).
 // `scratch` holds the depths (no allocation once its capacity suffices).
-Marker marker_from_blob(const Blob& blob, const cv::Mat& labels, const cv::Mat& xyz, std::vector<float>& scratch);
+Marker marker_from_blob(const Blob& blob, const cv::Mat& labels, const cv::Mat& xyz, std::vector<float>& scratch,
+                        int min_depth_pixels = 1);
 
 // Result of matching candidate markers against the triangle.
 struct TripleMatch {

@@ -38,6 +38,11 @@ struct SceneConfig {
   // each hides the robot from the camera above it when the robot comes near, never from all
   // cameras (checked by the tests).
   static std::vector<Obstacle> default_obstacles();
+  // Objects of the markers' yellow in a room of this size (RealismConfig::distractors): a bin in
+  // the south-east corner, a poster on the west wall, a strip of floor tape along the south wall
+  // and a marker-sized square of tape on the floor beside the default path; each seen by
+  // several cameras of the default lab, none on the robot's default paths.
+  static std::vector<Obstacle> distractors(const Eigen::Vector3d& room_size);
 };
 
 // Flat marker discs lying on the robot's top plate. Robot frame: x forward (heading), y left,

@@ -60,8 +60,34 @@ struct Dropout {
   std::uint64_t last_tick = 0;
 };
 
+// A real lab's failure modes (docs/architecture.md "Simulator"). SimConfig{} renders the ideal
+// sensor with every one off; capture.simulator's parameters switch each on, with these values
+// (RealismConfig::lab()), and the main job (graphs/five_kinect.json) runs with all of them.
+struct RealismConfig {
+  // Depth holes where a real Kinect v1 has them (besides the projector's shadows, grazing
+  // incidence and interference, always modelled):
+  int invalid_band_px = 0;        // the IR image's leftmost columns deliver no disparity (Kinect: 8)
+  double dark_luminance = 0;      // surfaces darker than this (8-bit luma of the albedo: the robot's
+  double dark_hole_rate = 0;      // body and top plate) lose returns in 3 x 3 clusters at this rate
+  double marker_hole_rate = 0;    // shiny marker tape: 3 x 3 clusters without return at this rate
+  // Marker colour that varies with light and viewing angle:
+  double specular = 0;            // the markers' white highlight (Phong gain; desaturates them)
+  double specular_exponent = 12;  // its sharpness
+  double white_balance = 0;       // per-camera spread of the colour gains: channel x (1 + N(0, s))
+  // Motion blur at the robot's speed: the colour image averages the robot over the exposure
+  // (centred on the frame's instant), at blur_samples sub-instants.
+  double exposure_s = 0;
+  int blur_samples = 3;
+  // Objects of the markers' colour in the room (SceneConfig::distractors()).
+  bool distractors = false;
+
+  // The values capture.simulator switches on: a Kinect v1 in an ordinary lab.
+  static RealismConfig lab();
+};
+
 struct SimConfig {
   SceneConfig scene;
+  RealismConfig realism;
   RobotGeometry robot;
   MotionConfig motion;
   LightingSchedule lighting;
