@@ -168,6 +168,18 @@ CameraSpec read_camera(JsonFields f) {
     c.camera_to_world_covariance = read_pose_uncertainty(f.object("camera_to_world_uncertainty"));
   c.depth_registered = f.boolean("depth_registered", false);
   c.depth_scale = f.non_negative("depth_scale", 0.0);  // 0: raw disparity; > 0: units per metre
+  if (f.has("working_range")) {
+    const auto r = f.numbers("working_range", {-1.0});  // {-1}: numbers() reported the problem
+    if (r == std::vector<double>{-1.0}) {
+    } else if (r.size() != 2 || !(r[0] > 0.0) || !(r[0] < r[1]) || !(r[1] <= 20.0)) {
+      std::string v;
+      for (const double x : r) v += (v.empty() ? "" : ", ") + fmt::format("{}", x);
+      f.problem("/working_range", fmt::format("= [{}]. Expected [min, max] in metres with 0 < min < max <= 20", v));
+    } else {
+      c.min_depth = r[0];
+      c.max_depth = r[1];
+    }
+  }
   if (f.has("disparity")) {
     auto d = f.object("disparity");
     c.disparity.baseline = d.positive("baseline", 0.075);

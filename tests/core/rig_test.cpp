@@ -165,5 +165,25 @@ TEST(Rig, ExtrinsicUncertaintyFromSigmasOrACovariance) {
                      "variance cannot be negative)"));
 }
 
+TEST(Rig, AWorkingRangeIsTwoIncreasingDepths) {
+  json doc = json::parse(R"({"cameras": [
+    {"id": "a", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]}},
+    {"id": "b", "ir": {"fx": 580, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]},
+     "working_range": [0.5, 4.5]}]})");
+  const Rig rig = parse_rig(doc, "rig.json");
+  EXPECT_EQ(rig.cameras[0].min_depth, 0.0);  // not stated: the stages' own bounds
+  EXPECT_EQ(rig.cameras[0].max_depth, 0.0);
+  EXPECT_EQ(rig.cameras[1].min_depth, 0.5);
+  EXPECT_EQ(rig.cameras[1].max_depth, 4.5);
+  json bad = doc;
+  bad["cameras"][0]["working_range"] = {0.9, 0.5};
+  bad["cameras"][1]["working_range"] = "0.5-4.5";
+  const auto p = testing::problems_of([&] { parse_rig(bad, "rig.json"); });
+  EXPECT_THAT(p, ::testing::ElementsAre(
+                     "rig.json: /cameras/0/working_range = [0.9, 0.5]. Expected [min, max] in metres with 0 < min < "
+                     "max <= 20",
+                     "rig.json: /cameras/1/working_range: expected an array of numbers, got \"0.5-4.5\""));
+}
+
 }  // namespace
 }  // namespace rgbdflow

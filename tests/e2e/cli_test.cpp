@@ -333,9 +333,19 @@ TEST_F(E2E, ValidateReportsABrokenCrossParameterRuleWithItsPointer) {
             std::string::npos)
       << r.output;
   // The same through --set on the command line.
-  const Result s = rgbdflow("validate graphs/five_kinect.json --set 'depth_${camera}.min_depth=4.8'");
+  const Result s =
+      rgbdflow("validate graphs/five_kinect.json --set 'depth_${camera}.min_depth=4.8' --set 'depth_${camera}.max_depth=4'");
   EXPECT_EQ(s.code, 2) << s.output;
   EXPECT_NE(s.output.find("Violated constraint: min_depth < max_depth"), std::string::npos) << s.output;
+  // One bound against the other's default (the rig camera's working range, else 4.5 m) is known
+  // only with the camera: the run refuses it before the first frame, naming the node.
+  const Result t = rgbdflow("run graphs/five_kinect.json --frames 2 --out '" + (out_ / "crossed").string() +
+                            "' --set 'depth_${camera}.min_depth=4.8'");
+  EXPECT_EQ(t.code, 2) << t.output;
+  EXPECT_NE(t.output.find("node 'depth_k0' (stage depth.pipeline) refused its configuration: min_depth = 4.8 m, "
+                          "max_depth = 4.5 m"),
+            std::string::npos)
+      << t.output;
 }
 
 TEST_F(E2E, SigtermStopsARunLikeCtrlCWithCompleteOutputs) {

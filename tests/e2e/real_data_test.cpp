@@ -103,9 +103,9 @@ struct Colour {
 };
 const Colour kRed{"red dispenser", 170, 8, 120, 60};
 
-// The obvious OpenCV pipeline on every frame (see the file comment); intrinsics and lens from the
-// rig file the graph uses.
-std::vector<Sighting> obvious_pipeline(const Colour& c, const GroundTruth& gt) {
+// The obvious OpenCV pipeline on every frame (see the file comment), with a kernel x kernel
+// opening; intrinsics and lens from the rig file the graph uses.
+std::vector<Sighting> obvious_pipeline(const Colour& c, const GroundTruth& gt, int kernel = 5) {
   const auto rig = nlohmann::json::parse(e2e::read_file(e2e::kSource / "graphs/rigs/tum_fr1.json"));
   const auto& k = rig["cameras"][0]["rgb"];
   const cv::Matx33d K(k["fx"], 0, k["cx"], 0, k["fy"], k["cy"], 0, 0, 1);
@@ -125,7 +125,7 @@ std::vector<Sighting> obvious_pipeline(const Colour& c, const GroundTruth& gt) {
       cv::inRange(hsv, cv::Scalar(0, c.s_min, c.v_min), cv::Scalar(c.h_max, 255, 255), hi);
       mask = lo | hi;
     }
-    cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, {kernel, kernel}));
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids);
     Sighting s;
@@ -195,6 +195,64 @@ TEST_F(RealData, TheRedDispenserStaysPutInTheWorldOnAllFiftyFrames) {
     EXPECT_LE(ours[i].area, 2.0 * obvious[i].area) << "frame " << i;
     EXPECT_LE(obvious[i].area, 2.0 * ours[i].area) << "frame " << i;
     EXPECT_LT((ours[i].world - obvious[i].world).norm(), 0.03) << "frame " << i;
+  }
+}
+
+TEST_F(RealData, TheGraphWithEveryDefaultIsAsGoodAsTheObviousPipelineWithTheSameOpening) {
+  // The graph as a new user writes it, every parameter that is not the colour left at its default:
+  // the depth's validity bounds from the rig (tum_fr1.json's working range, 0.5-4.5 m: the
+  // dispenser is 0.70-0.80 m away on 30 frames, below the paper's 0.8 m), markers.detect's
+  // 3 x 3 opening.
+  const fs::path dir = fs::temp_directory_path() / ("rgbdflow_real_graph_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const nlohmann::json g = {
+      {"rig", (e2e::kSource / "graphs/rigs/tum_fr1.json").string()},
+      {"nodes",
+       {{{"id", "play"},
+         {"stage", "capture.playback"},
+         {"params", {{"path", (e2e::kSource / "data/tum_fr1_xyz").string()}, {"format", "tum"}}}},
+        {{"id", "depth"}, {"stage", "depth.pipeline"}},
+        {{"id", "blob"},
+         {"stage", "markers.detect"},
+         {"params", {{"single_blob", true}, {"h_min", 170}, {"h_max", 8}, {"s_min", 120}, {"v_min", 60}}}},
+        {{"id", "csv"}, {"stage", "io.csv"}, {"params", {{"path", "dispenser.csv"}}}}}},
+      {"edges", {"play.frames[fr1] -> depth.frame", "depth.depth -> blob.depth", "blob.pose -> csv.in"}}};
+  std::ofstream(dir / "defaults.json") << g.dump(2);
+  const auto ours = run("'" + (dir / "defaults.json").string() + "'", "defaults");
+  fs::remove_all(dir);
+  const auto obvious = obvious_pipeline(kRed, gt_, 3);
+  ASSERT_EQ(ours.size(), 50u);
+  for (const auto& s : ours) ASSERT_TRUE(s.valid) << "frame at " << s.stamp;
+  const Spread a = spread(ours), b = spread(obvious);
+  std::cout << "every default: markers.detect " << a.rms * 1e3 << " mm, obvious pipeline with a 3 x 3 opening "
+            << b.rms * 1e3 << " mm; largest distance from the median " << a.worst_from_median * 1e3 << " / "
+            << b.worst_from_median * 1e3 << " mm\n";
+  EXPECT_LE(a.rms, b.rms);
+  EXPECT_LE(a.worst_from_median, 0.02);
+  for (std::size_t i = 0; i < ours.size(); ++i)
+    EXPECT_LT((ours[i].world - obvious[i].world).norm(), 0.03) << "frame " << i;
+}
+
+TEST_F(RealData, OtherObjectsOfTheDeskAreFoundAtLeastAsWellAsByTheObviousPipeline) {
+  // Another static object, partly hidden by the monitor's foot as the camera moves
+  // (docs/results.md): the blue dispenser. The obvious pipeline's median depth is the monitor
+  // stand's on three frames; the foreground depth is not fooled.
+  for (const Colour& c : {Colour{"blue dispenser", 115, 125, 120, 60}}) {
+    const auto ours = run("graphs/tum_dispenser.json", "other", c.sets("blob"));
+    const auto obvious = obvious_pipeline(c, gt_);
+    ASSERT_EQ(ours.size(), 50u) << c.name;
+    std::vector<Sighting> a, b;
+    for (std::size_t i = 0; i < ours.size(); ++i) {
+      EXPECT_EQ(ours[i].valid, obvious[i].valid) << c.name << ", frame " << i;
+      if (ours[i].valid) a.push_back(ours[i]);
+      if (obvious[i].valid) b.push_back(obvious[i]);
+    }
+    ASSERT_EQ(a.size(), 50u) << c.name;
+    const Spread sa = spread(a), sb = spread(b);
+    std::cout << c.name << ": markers.detect " << sa.rms * 1e3 << " mm (worst " << sa.worst_from_median * 1e3
+              << "), obvious pipeline " << sb.rms * 1e3 << " mm (worst " << sb.worst_from_median * 1e3 << ")\n";
+    EXPECT_LE(sa.rms, sb.rms + 0.0002) << c.name;
+    EXPECT_LE(sa.worst_from_median, 0.025) << c.name;
   }
 }
 

@@ -21,7 +21,7 @@
 namespace rgbdflow {
 
 // Bump when Stage, StageIO, StageInfo, StageContext or a message type changes layout.
-inline constexpr std::uint32_t kAbiVersion = 3;
+inline constexpr std::uint32_t kAbiVersion = 4;
 
 using StageFactory = std::function<std::unique_ptr<Stage>()>;
 

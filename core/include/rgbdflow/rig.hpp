@@ -80,6 +80,9 @@ struct CameraSpec {
   DepthCorrection correction;
   bool depth_registered = false;  // depth already given on the RGB grid (TUM data)
   double depth_scale = 0.0;       // >0: depth PNG units per metre (TUM: 5000) instead of raw
+  // The sensor's working range as the rig states it ("working_range": [min, max], m): the
+  // validity bounds of the depth stages whose graph sets none. 0: not stated (the stages' 0.8, 4.5 m).
+  double min_depth = 0.0, max_depth = 0.0;
   SensorSimulation sim;
 
   // The grid of the depth image: the RGB camera's when depth is registered to it, else the IR's.

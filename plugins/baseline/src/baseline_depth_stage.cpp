@@ -53,7 +53,9 @@ class BaselineDepthStage final : public StageOf<depth::PipelineStageOptions> {
 
   void configure(const depth::PipelineStageOptions& o, const StageContext& ctx) override {
     if (ctx.camera < 0) throw std::invalid_argument("baseline.depth must be a per-camera node");
-    chain_.emplace(ctx.camera_spec(), o);
+    depth::DepthPipelineOptions options = o;
+    depth::stage::resolve_depth_bounds(o.bounds, ctx.camera_spec(), options.lut);
+    chain_.emplace(ctx.camera_spec(), options);
     registration_ = o.registration;
   }
 

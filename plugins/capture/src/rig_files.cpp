@@ -65,7 +65,10 @@ std::map<std::string, nlohmann::json> shipped_rigs() {
                         {"ir_to_rgb", identity},
                         {"camera_to_world", identity},
                         {"depth_registered", true},
-                        {"depth_scale", 5000}}}}};
+                        {"depth_scale", 5000},
+                        // A Kinect v1 measures from about 0.5 m (the frames' nearest depth is
+                        // 0.57 m, the desk 0.5-1.1 m away); the paper's 0.8 m is a room's range.
+                        {"working_range", {0.5, 4.5}}}}}};
   return rigs;
 }
 

@@ -16,6 +16,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -78,18 +81,42 @@ void declare_colour_fill(StageSpec<O>& s, int T::*hole_fill, double T::*fallback
           "markers are segmented on colour whether or not they have depth (0: those pixels stay black)");
 }
 
-// The validity bounds on the measured depth (DepthLutOptions), shared by depth.pipeline, its GPU
-// twin, baseline.depth and depth.validity, with their rule (checked only while validity is on; a
-// stage without the switch keeps DepthLutOptions::validity = true).
+// The validity bounds on the measured depth as a graph gives them, shared by depth.pipeline, its
+// GPU twin, baseline.depth and depth.validity. A bound the graph leaves out is the rig camera's
+// ("working_range", CameraSpec::min_depth/max_depth), else DepthLutOptions' (0.8 m, 4.5 m):
+// resolve_depth_bounds() at configure.
+struct DepthBounds {
+  std::optional<double> min_depth, max_depth;
+};
+
 template <typename O, typename... Path>
 void declare_depth_bounds(StageSpec<O>& s, Path... path) {
-  using L = DepthLutOptions;
-  s.param("min_depth", path..., &L::min_depth).exclusive_minimum(0).describe("lowest valid measured depth, m");
-  s.param("max_depth", path..., &L::max_depth).exclusive_minimum(0).describe("highest valid measured depth, m");
+  s.param("min_depth", path..., &DepthBounds::min_depth)
+      .exclusive_minimum(0)
+      .describe("lowest valid measured depth, m (default: the rig camera's working_range, else 0.8)");
+  s.param("max_depth", path..., &DepthBounds::max_depth)
+      .exclusive_minimum(0)
+      .describe("highest valid measured depth, m (default: the rig camera's working_range, else 4.5)");
+  // Checked here when the graph gives both (validate knows no camera); a bound against the rig
+  // camera's working range is checked when the stage is configured (resolve_depth_bounds).
   s.rule("/min_depth", "min_depth < max_depth", [=](const O& o) {
-    const L& lut = at_path(o, path...);
-    return !lut.validity || lut.min_depth < lut.max_depth;
+    const DepthBounds& b = at_path(o, path...);
+    return !b.min_depth || !b.max_depth || *b.min_depth < *b.max_depth;
   });
+}
+
+// The bounds in `lut`: the graph's, else the camera's working range, else lut's own defaults.
+// Throws when they cross while validity is on (a graph bound against the rig's); the executor
+// names the node.
+inline void resolve_depth_bounds(const DepthBounds& b, const CameraSpec& camera, DepthLutOptions& lut) {
+  lut.min_depth = b.min_depth.value_or(camera.min_depth > 0.0 ? camera.min_depth : lut.min_depth);
+  lut.max_depth = b.max_depth.value_or(camera.max_depth > 0.0 ? camera.max_depth : lut.max_depth);
+  if (lut.validity && !(lut.min_depth < lut.max_depth)) {
+    std::ostringstream m;
+    m << "min_depth = " << lut.min_depth << " m, max_depth = " << lut.max_depth << " m (the graph's, or camera "
+      << camera.id << "'s working_range in the rig). Violated constraint: min_depth < max_depth";
+    throw std::invalid_argument(m.str());
+  }
 }
 
 // The per-pixel temporal filter's options (TemporalFilterOptions), shared by depth.pipeline, its

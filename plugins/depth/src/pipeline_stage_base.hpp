@@ -25,6 +25,9 @@ struct PipelineStageOptions : DepthPipelineOptions {
   // Compute the registered colour and xyz of every pixel even when every consumer reads regions
   // only (the behaviour before demand-driven work; for benchmarks and comparisons).
   bool full_frame = false;
+  // The validity bounds as the graph gives them; configure() resolves them into lut with the
+  // rig camera's working range (stage::resolve_depth_bounds).
+  stage::DepthBounds bounds;
 };
 
 // The parameters the twins share with baseline.depth (which has no hole fill): validity and its
@@ -32,7 +35,7 @@ struct PipelineStageOptions : DepthPipelineOptions {
 inline void declare_depth_chain_params(StageSpec<PipelineStageOptions>& s) {
   using O = PipelineStageOptions;
   s.param("validity", &O::lut, &DepthLutOptions::validity).describe("drop depths outside [min_depth, max_depth]");
-  stage::declare_depth_bounds(s, &O::lut);
+  stage::declare_depth_bounds(s, &O::bounds);
   s.param("correction", &O::lut, &DepthLutOptions::correction)
       .describe("apply the rig camera's depth correction polynomial");
   s.param("temporal_filter", &O::temporal_filter).describe("per-pixel temporal Kalman filter");
@@ -62,6 +65,7 @@ class PipelineStageBase : public StageOf<PipelineStageOptions> {
     check_camera(camera_, ctx);
     check_available();
     options_ = static_cast<const DepthPipelineOptions&>(o);
+    stage::resolve_depth_bounds(o.bounds, camera_, options_.lut);
     options_.filter.disparity = camera_.disparity;
     options_.outputs = kOutputDepth | kOutputXyz;
     registration_ = o.registration;

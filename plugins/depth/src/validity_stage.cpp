@@ -5,7 +5,8 @@
 // the pipeline's bit for bit; other depths are compared with those bounds.
 // Inputs:  depth  DepthFrame  depth (m, 0 = none)
 // Outputs: depth  DepthFrame  depth with out-of-range pixels set to 0 (xyz, bgr dropped)
-// Params:  min_depth  number > 0, default 0.8 m;  max_depth  number > 0, default 4.5 m
+// Params:  min_depth  number > 0;  max_depth  number > 0 (default: the rig camera's working_range,
+//          else 0.8 m and 4.5 m)
 // Example: {"id": "valid_${camera}", "stage": "depth.validity", "params": {"max_depth": 4.0}}
 #include "depth_stage_util.hpp"
 
@@ -17,10 +18,10 @@
 namespace rgbdflow::depth {
 namespace {
 
-// The bounds are DepthLutOptions' (min_depth, max_depth; validity stays on), as depth.pipeline's.
-class ValidityStage final : public StageOf<DepthLutOptions> {
+// The bounds as depth.pipeline's (stage::DepthBounds, resolved with the rig camera's working range).
+class ValidityStage final : public StageOf<stage::DepthBounds> {
  public:
-  void declare(StageSpec<DepthLutOptions>& s) override {
+  void declare(StageSpec<stage::DepthBounds>& s) override {
     s.stage("depth.validity", "zero depths outside [min_depth, max_depth] (the sensor's working range)");
     s.input(in_, "depth", "measured depth, m");
     s.output(out_, "depth", "depth inside the range, 0 elsewhere");
@@ -29,10 +30,12 @@ class ValidityStage final : public StageOf<DepthLutOptions> {
     s.needs_camera();  // the rig camera's intrinsics and depth model
   }
 
-  void configure(const DepthLutOptions& o, const StageContext& ctx) override {
+  void configure(const stage::DepthBounds& b, const StageContext& ctx) override {
+    const CameraSpec cam = stage::camera_of(ctx);
+    DepthLutOptions o;
+    stage::resolve_depth_bounds(b, cam, o);
     const double lo = o.min_depth, hi = o.max_depth;
     // Float bounds that select exactly the levels whose double depth lies in [lo, hi].
-    const CameraSpec cam = stage::camera_of(ctx);
     const stage::LevelMap levels(cam);
     lo_ = std::numeric_limits<float>::infinity();
     hi_ = 0.0f;

@@ -85,6 +85,12 @@ TEST(LabLayout, RigJsonHasTheRigFormat) {
     for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(R[r][k].get<double>(), cams[2].sim.true_camera_to_world.R(r, k));
   EXPECT_EQ(c["simulation"]["depth_bias"].size(), cams[2].sim.depth_bias.size());
   EXPECT_EQ(c["simulation"]["seed_offset"], cams[2].sim.seed_offset);
+  // A working range is written only when the camera states one.
+  EXPECT_FALSE(c.contains("working_range"));
+  auto ranged = cams;
+  ranged[1].min_depth = 0.5;
+  ranged[1].max_depth = 4.0;
+  EXPECT_EQ(rig_json(ranged)["cameras"][1]["working_range"], nlohmann::json({0.5, 4.0}));
 }
 
 TEST(LabLayout, PathIsAlwaysSeenByTwoCamerasAndEveryObstacleHidesItSometimes) {

@@ -202,6 +202,56 @@ TEST(DepthStages, ValidityRejectsInvertedBounds) {
   }
 }
 
+TEST(DepthStages, BoundsTheGraphLeavesOutAreTheRigCamerasWorkingRange) {
+  // Levels of the default Kinect model around the bounds (z = b f / ((doff - kd) / 8) =
+  // 348 / (1090 - kd)): kd 540 is 0.6327 m, kd 600 0.7102 m, kd 700 0.8923 m.
+  const KinectDisparityModel model;
+  ASSERT_NEAR(model.depth(540), 0.075 * 580.0 * 8.0 / 550.0, 1e-9);
+  CameraSpec cam = hand_camera();
+  cam.ir_to_rgb = {};
+  auto frame = std::make_shared<RgbdFrame>();
+  frame->delivered = true;
+  frame->depth = cv::Mat(480, 640, CV_16UC1, cv::Scalar(KinectDisparityModel::kNoDisparity));
+  frame->depth.at<std::uint16_t>(0, 0) = 540;
+  frame->depth.at<std::uint16_t>(0, 1) = 600;
+  frame->depth.at<std::uint16_t>(0, 2) = 700;
+  const auto kept = [&](const std::shared_ptr<const Rig>& rig, nlohmann::json p) {
+    StageRunner from_raw(vision_registry(), "depth.from_raw", {}, rig, 0),
+        validity(vision_registry(), "depth.validity", p, rig, 0);
+    p["temporal_filter"] = false;
+    p["registration"] = false;
+    StageRunner pipeline(vision_registry(), "depth.pipeline", p, rig, 0);
+    const auto chain = validity.run<DepthFrame>(0, {from_raw.run<DepthFrame>(0, {frame})});
+    const auto fused = pipeline.run<DepthFrame>(0, {frame});
+    std::string k;
+    for (int u = 0; u < 3; ++u) {
+      EXPECT_EQ(chain->depth.at<float>(0, u), fused->depth.at<float>(0, u)) << u;
+      k += fused->depth.at<float>(0, u) > 0.0f ? '1' : '0';
+    }
+    return k;
+  };
+  const auto plain = make_rig({cam});
+  EXPECT_EQ(kept(plain, nlohmann::json::object()), "001");  // 0.8 m: the paper's range
+  cam.min_depth = 0.7;
+  cam.max_depth = 4.5;
+  const auto ranged = make_rig({cam});
+  EXPECT_EQ(kept(ranged, nlohmann::json::object()), "011");  // the rig's 0.7 m
+  EXPECT_EQ(kept(ranged, {{"min_depth", 0.6}}), "111");      // the graph's bound wins
+  EXPECT_EQ(kept(ranged, {{"max_depth", 0.8}}), "010");      // the rig's min, the graph's max
+  // A graph bound that crosses the rig's: refused when the stage is configured, naming both.
+  cam.min_depth = 2.0;
+  const auto far = make_rig({cam});
+  try {
+    StageRunner r(vision_registry(), "depth.pipeline", {{"max_depth", 1.5}}, far, 0);
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("min_depth = 2 m, max_depth = 1.5 m (the graph's, or camera k0's "
+                                         "working_range in the rig). Violated constraint: min_depth < max_depth"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(DepthStages, AWarmedUpPipelineGivesTheFramesOfOneThatNeverRan) {
   // StageRunner warms depth.pipeline up as the executor does; the class DepthPipeline made here
   // never ran. A plane approaching 3 mm a frame, with a ramp across it, so that the temporal

@@ -135,6 +135,7 @@ nlohmann::json rig_json(const std::vector<CameraSpec>& cameras, const std::strin
     });
     if (!c.camera_to_world_covariance.isZero(0.0))
       cams.back()["camera_to_world_uncertainty"] = uncertainty_json(c.camera_to_world_covariance);
+    if (c.min_depth > 0.0 && c.max_depth > c.min_depth) cams.back()["working_range"] = {c.min_depth, c.max_depth};
     nlohmann::json& sim = cams.back()["simulation"];
     if (c.sim.ir_distortion) sim["ir_distortion"] = distortion_json(*c.sim.ir_distortion);
     if (c.sim.rgb_distortion) sim["rgb_distortion"] = distortion_json(*c.sim.rgb_distortion);
