@@ -162,6 +162,9 @@ class E2E : public ::testing::Test {
 TEST_F(E2E, FiveKinectDefaultRunMeetsTheAccuracyTarget) {
   const Result r = rgbdflow("run graphs/five_kinect.json -q --out '" + out_.string() + "'");
   ASSERT_EQ(r.code, 0) << r.output;
+  // No warning: in particular no robust-filter step falls back to the Kalman step (theta is
+  // chosen inside its existence bound at every step, theta_fraction).
+  EXPECT_EQ(r.output.find("warning"), std::string::npos) << r.output;
   const json a = accuracy(out_, "rf");
   EXPECT_EQ(a["ticks_with_truth"], 900);
   const json& fused = a["results"]["fused"];

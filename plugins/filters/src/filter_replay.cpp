@@ -27,7 +27,8 @@ using nlohmann::json;
 
 const std::set<std::string>& known_keys() {
   static const std::set<std::string> k{"F",     "H",     "Q",   "R",  "M1", "M2", "N",  "L",
-                                       "theta", "alpha", "eps", "S1", "S2", "x0", "P0", "pt_bound_fraction"};
+                                       "theta", "alpha", "eps", "S1", "S2", "x0", "P0", "pt_bound_fraction",
+                                       "theta_fraction"};
   return k;
 }
 
@@ -156,7 +157,7 @@ class ConfigReader {
     for (const auto& [k, v] : root_.items()) {
       if (!known_keys().count(k)) {
         fail("/" + k,
-             "unknown key; known keys: F, H, Q, R, x0, M1, M2, N, L, theta, alpha, eps, "
+             "unknown key; known keys: F, H, Q, R, x0, M1, M2, N, L, theta, theta_fraction, alpha, eps, "
              "S1, S2, pt_bound_fraction, P0");
       }
     }
@@ -323,6 +324,7 @@ std::string run_filter_replay(const std::string& filter, const std::filesystem::
       p.alpha = *c.scalar("alpha", "> 0", true, why);
       p.eps = c.scalar("eps", ">= 0", false).value_or(p.eps);  // defaults: RobustHinfParams'
       p.pt_bound_fraction = c.scalar("pt_bound_fraction", "in [0, 1)", false).value_or(p.pt_bound_fraction);
+      p.theta_fraction = c.scalar("theta_fraction", "in [0, 1)", false).value_or(p.theta_fraction);
       p.S1 = S1.value_or(big);
       p.S2 = c.matrix("S2", n, n, "", "", false).value_or(big);
       rhf = std::make_unique<RobustHinfFilter>(std::move(p));

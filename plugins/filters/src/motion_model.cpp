@@ -88,6 +88,7 @@ RobustHinfParams make_robust_hinf_params(const MotionModel& model, const RobustH
   p.N = t.n * In;
   p.L = t.l * model.H;  // position only
   p.theta = t.theta;
+  p.theta_fraction = t.theta_fraction;
   p.alpha = t.alpha;
   p.eps = t.eps;
   p.S1 = t.s1 * In;

@@ -86,6 +86,7 @@ RobustHinfFilter::RobustHinfFilter(RobustHinfParams params) : p_(std::move(param
   if (!(p_.pt_bound_fraction >= 0 && p_.pt_bound_fraction < 1)) {
     bad("pt_bound_fraction must be in [0, 1)");
   }
+  if (!(p_.theta_fraction >= 0 && p_.theta_fraction < 1)) bad("theta_fraction must be in [0, 1)");
 
   Eigen::PartialPivLU<Eigen::MatrixXd> lu(p_.F);
   if (!(std::abs(lu.determinant()) > 0) || !std::isfinite(lu.determinant())) {
@@ -102,7 +103,7 @@ RobustHinfFilter::RobustHinfFilter(RobustHinfParams params) : p_(std::move(param
     bad("R + alpha M2 M2^T must be positive definite");
   }
   NtN_over_a_ = p_.N.transpose() * p_.N / a;
-  LtL_theta2_ = p_.theta * p_.theta * p_.L.transpose() * p_.L;
+  LtL_ = p_.L.transpose() * p_.L;
   I_n_ = Eigen::MatrixXd::Identity(n_, n_);
 
   // pt_max = fraction * a / sigma_max(N)^2, sigma_max(N)^2 = lambda_max(N^T N).
@@ -129,6 +130,7 @@ RobustHinfFilter::RobustHinfFilter(RobustHinfParams params) : p_(std::move(param
   sq(qq_, q_, q_);
   sq(ln_, l_, n_);
   sq(ll_, l_, l_);
+  sq(ll2_, l_, l_);
   sq(mn_, m_, n_);
   sq(mm_, m_, m_);
   sq(nm_, n_, m_);
@@ -145,6 +147,7 @@ RobustHinfFilter::RobustHinfFilter(RobustHinfParams params) : p_(std::move(param
   llt_q_.compute(Eigen::MatrixXd::Identity(q_, q_));
   llt_l_.compute(Eigen::MatrixXd::Identity(l_, l_));
   llt_rt_.compute(Eigen::MatrixXd::Identity(m_, m_));
+  eig_l_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(l_);
   V_.setZero(n_, n_);
   reset();
 }
@@ -203,7 +206,6 @@ const RobustHinfStatus& RobustHinfFilter::run(const Eigen::VectorXd* y) {
 std::uint32_t RobustHinfFilter::robust_step(const Eigen::VectorXd* y) {
   std::uint32_t failed = 0;
   const double a = p_.alpha;
-  const double theta = p_.theta;
   const auto& F = p_.F;
   const auto& N = p_.N;
   const auto& L = p_.L;
@@ -243,20 +245,38 @@ std::uint32_t RobustHinfFilter::robust_step(const Eigen::VectorXd* y) {
     }
   }
 
-  // P side: P > 0, I/theta^2 - L P L^T > 0 (eq. 37), T (eq. 36).
+  // P side: P > 0, theta_k (theta_fraction), I/theta_k^2 - L P L^T > 0 (eq. 37), T (eq. 36).
+  double theta = p_.theta;
+  theta_lowered_ = false;
   if (p_finite) {
     llt_p_.compute(P_);
     if (llt_p_.info() != Eigen::Success) failed |= kPPositive;
     ln_.noalias() = L * P_;
-    ll_.noalias() = -ln_ * L.transpose();
+    ll_.noalias() = -ln_ * L.transpose();  // -L P L^T
+    const double f = p_.theta_fraction;
+    if (f > 0.0 && !(failed & kPPositive)) {
+      // theta < f theta_max iff f^2/theta^2 I - L P L^T > 0; else theta_k = f / sqrt(lambda_max).
+      ll2_ = ll_;
+      ll2_.diagonal().array() += f * f / (theta * theta);
+      llt_l_.compute(ll2_);
+      if (llt_l_.info() != Eigen::Success) {
+        eig_l_.compute(-ll_, Eigen::EigenvaluesOnly);
+        const double lambda_max = eig_l_.eigenvalues().maxCoeff();
+        if (eig_l_.info() == Eigen::Success && lambda_max > 0.0 && std::isfinite(lambda_max)) {
+          theta = std::min(theta, f / std::sqrt(lambda_max));
+          theta_lowered_ = theta < p_.theta;
+        }
+      }
+    }
     ll_.diagonal().array() += 1.0 / (theta * theta);
     llt_l_.compute(ll_);
     if (llt_l_.info() != Eigen::Success) failed |= kThetaBound;
   }
+  theta_k_ = theta;
   if ((failed & (kPPositive | kThetaBound)) == 0) {
     Pinv_ = I_n_;
     llt_p_.solveInPlace(Pinv_);
-    nn1_ = Pinv_ - LtL_theta2_;  // T^-1 = P^-1 - theta^2 L^T L
+    nn1_ = Pinv_ - theta * theta * LtL_;  // T^-1 = P^-1 - theta_k^2 L^T L
     llt_t_.compute(nn1_);
     if (llt_t_.info() != Eigen::Success) {
       failed |= kThetaBound;
@@ -428,7 +448,11 @@ void RobustHinfFilter::finish(std::uint32_t failed, bool fallback, bool measured
   status_.fallback = fallback;
   status_.pt_bounded = pt_clamped_;
   status_.measurement = measured;
+  status_.theta = theta_k_;
+  status_.theta_lowered = theta_lowered_;
   if (pt_clamped_) ++report_.pt_bounded_steps;
+  if (theta_lowered_) ++report_.theta_lowered_steps;
+  if (report_.steps == 1 || theta_k_ < report_.theta_min) report_.theta_min = theta_k_;
   if (failed != 0) {
     ++report_.failed_steps;
     if (report_.first_failed_step == 0) {

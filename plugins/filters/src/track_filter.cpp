@@ -238,6 +238,14 @@ void TrackFilter::mix() {
 }
 
 void TrackFilter::note_rf_status(std::uint32_t failed) {
+  bool lowered = false;
+  for (const Mode& m : modes_) {
+    if (m.kf) continue;
+    const RobustHinfStatus& s = m.rf->status();
+    lowered = lowered || s.theta_lowered;
+    if (s.theta_lowered && (rf_theta_min_ == 0.0 || s.theta < rf_theta_min_)) rf_theta_min_ = s.theta;
+  }
+  if (lowered) ++rf_theta_lowered_steps_;
   if (failed == 0) return;
   if (rf_failed_steps_ == 0) {
     rf_first_failed_tick_ = ticks_;

@@ -200,6 +200,10 @@ class TrackFilter {
   std::uint64_t rf_first_failed_tick() const { return rf_first_failed_tick_; }
   std::uint32_t rf_first_failed() const { return rf_first_failed_; }
   std::uint32_t rf_failed_any() const { return rf_failed_any_; }
+  // Ticks at which a robust mode ran with theta lowered inside its existence bound
+  // (theta_fraction), and the least theta it used then (0: never lowered).
+  std::uint64_t rf_theta_lowered_steps() const { return rf_theta_lowered_steps_; }
+  double rf_theta_min() const { return rf_theta_min_; }
   const TrackFilterConfig& config() const { return c_; }
 
  private:
@@ -256,6 +260,8 @@ class TrackFilter {
   std::uint64_t ticks_ = 0, gate_resets_ = 0, coast_drops_ = 0, rebuilds_ = 0;
   std::uint64_t rf_failed_steps_ = 0, rf_first_failed_tick_ = 0;
   std::uint32_t rf_first_failed_ = 0, rf_failed_any_ = 0;
+  std::uint64_t rf_theta_lowered_steps_ = 0;
+  double rf_theta_min_ = 0.0;
 };
 
 }  // namespace rgbdflow::filters

@@ -130,6 +130,10 @@ void TrackStage::finish() {
         node_id_, filter_->rf_failed_steps(), filter_->ticks(), first_failed_tick_,
         describe_conditions(filter_->rf_first_failed()), describe_conditions(filter_->rf_failed_any()));
   }
+  if (filter_->rf_theta_lowered_steps() > 0) {
+    spdlog::info("{}: theta lowered inside the existence bound (theta_fraction) at {} of {} steps, down to {:.3g}",
+                 node_id_, filter_->rf_theta_lowered_steps(), filter_->ticks(), filter_->rf_theta_min());
+  }
   if (filter_->gate_resets() > 0 || filter_->coast_drops() > 0) {
     spdlog::info("{}: {} track restarts by the gate, {} tracks dropped after max_coast", node_id_,
                  filter_->gate_resets(), filter_->coast_drops());

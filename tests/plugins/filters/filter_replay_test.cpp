@@ -168,7 +168,7 @@ TEST_F(FilterReplay, ConfigErrorsArePinned) {
   const auto unknown = write("d.json", R"({"F": 1, "H": [[1]], "Q": 1, "R": 1, "Qq": 2})");
   EXPECT_EQ(error_of("kf", unknown, meas), unknown.string() +
                                                ": /Qq: unknown key; known keys: F, H, Q, R, x0, M1, M2, N, L, "
-                                               "theta, alpha, eps, S1, S2, pt_bound_fraction, P0");
+                                               "theta, theta_fraction, alpha, eps, S1, S2, pt_bound_fraction, P0");
   const auto elem = write("e.json", R"({"F": 1, "H": [["x"]], "Q": 1, "R": 1})");
   EXPECT_EQ(error_of("kf", elem, meas), elem.string() + ": /H/0/0: expected a number, got a string");
   EXPECT_EQ(error_of("ukf", elem, meas), "unknown filter 'ukf'; expected 'rf' or 'kf'");

@@ -331,9 +331,66 @@ TEST(RobustHinfFilter, AlphaBoundFailureIsReportedAndFallbackIsTheKalmanPredicto
   EXPECT_TRUE(f.state().allFinite());
 }
 
+TEST(RobustHinfFilter, ThetaPerStepStaysInsideTheExistenceBound) {
+  // The DC motor with L = 0.1 I: eq. 37 needs theta < 1 / sqrt(lambda_max(L P L^T)), and
+  // P = S1 = 1e4 I at the first step gives theta_max = 1 / (0.1 * 100) = 0.1, below theta = 0.6:
+  // the fixed theta falls back. With theta_fraction 0.5 the first step runs at
+  // theta_k = 0.5 * 0.1 = 0.05; once lambda_max(P) < (0.5 / (0.1 * 0.6))^2 = 69 the user's 0.6.
+  // 40 steps: without the Pt bound (the pure recursion) Pt grows, and the reference's inverses
+  // of it lose digits after that.
+  RobustHinfParams p = dc_motor();
+  p.L = 0.1 * Eigen::MatrixXd::Identity(2, 2);
+  p.theta_fraction = 0.5;
+  Reference<2, 1, 2, 2> ref;
+  ref.F = p.F;
+  ref.Q = p.Q;
+  ref.H = p.H;
+  ref.R = p.R;
+  ref.M1 = p.M1;
+  ref.M2 = p.M2;
+  ref.N = p.N;
+  ref.L = p.L;
+  ref.a = p.alpha;
+  ref.eps = p.eps;
+  ref.P = p.S1;
+  ref.Pt = p.S2;
+  ref.x.setZero();
+  RobustHinfFilter f(p);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  int lowered = 0;
+  for (int k = 1; k <= 40; ++k) {
+    // The rule, evaluated here on the reference's own P: theta_k = min(theta, f / sqrt(lambda_max)).
+    const double lambda_max =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(ref.L * ref.P * ref.L.transpose()).eigenvalues().maxCoeff();
+    ref.theta = std::min(p.theta, 0.5 / std::sqrt(lambda_max));
+    Eigen::Matrix<double, 1, 1> y;
+    y << std::sin(0.05 * k) + noise(rng);
+    const RobustHinfStatus& s = f.step(Eigen::VectorXd(y));
+    ref.step(&y);
+    ASSERT_TRUE(s.ok()) << "step " << k << ": " << describe_conditions(s.failed);
+    ASSERT_FALSE(s.fallback) << "step " << k;
+    ASSERT_NEAR(s.theta, ref.theta, 1e-9 * ref.theta) << "step " << k;
+    EXPECT_EQ(s.theta_lowered, ref.theta < p.theta) << "step " << k;
+    lowered += s.theta_lowered ? 1 : 0;
+    if (k == 1) EXPECT_NEAR(s.theta, 0.05, 1e-15);
+    ASSERT_LT(rel_diff(f.gain(), ref.G), 1e-9) << "step " << k;
+    ASSERT_LT(rel_diff(f.covariance(), ref.P), 1e-9) << "step " << k;
+    ASSERT_LT(rel_diff(f.state(), ref.x), 1e-9) << "step " << k;
+  }
+  // Lowered while P was large, the user's theta once the track had converged.
+  EXPECT_GT(lowered, 0);
+  EXPECT_LT(lowered, 40);
+  EXPECT_EQ(f.report().theta_lowered_steps, static_cast<std::uint64_t>(lowered));
+  EXPECT_LE(f.report().theta_min, 0.05);
+  EXPECT_EQ(f.report().failed_steps, 0u);
+  EXPECT_EQ(f.status().theta, p.theta);
+}
+
 TEST(RobustHinfFilter, ThetaBoundFailureFallsBackAndIsReported) {
   RobustHinfParams p = dc_motor();
   p.L = Eigen::MatrixXd::Identity(2, 2);  // I/theta^2 = 2.78 I < S1 = 1e4 I
+  p.theta_fraction = 0;                   // theta fixed (the paper's recursion, the default)
   RobustHinfFilter f(p);
   const auto& s = f.step(Eigen::VectorXd::Zero(1));
   EXPECT_TRUE(s.failed & kThetaBound);

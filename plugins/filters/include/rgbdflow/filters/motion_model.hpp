@@ -73,14 +73,17 @@ MotionModel make_motion_model(MotionModelKind kind, double dt, double psd, doubl
 // Gamma N is bounded by m1 n in every direction; alpha scales its contribution a M1 M1^T to the process noise R11 and
 // limits Pt through eq. 38. The defaults give dF <= 5e-4 per step, an added process noise a m1^2 = 1e-5 m^2 (3 mm per
 // step), the Pt bound 0.5 a / n^2 = 20 m^2 (the state, |x| up to about 4.5 m, in a room of 4 x 4 x 3 m seen from its
-// walls), and the position bound I/theta^2 = 4 m^2 > P from S1 = I (1 m initial error) on. An occlusion long enough for
-// the position covariance to reach 4 m^2 is reported (kThetaBound) and bridged by the fallback.
+// walls), and the position bound I/theta^2 = 4 m^2 > P from S1 = I (1 m initial error) on. Where the position
+// covariance outgrows I/theta^2 (a long occlusion), theta_fraction lowers theta for that step (robust_hinf_filter.hpp).
 struct RobustHinfTuning {
   double m1 = 0.01;
   double m2 = 0.0;
   double n = 0.05;
   double l = 1.0;
   double theta = RobustHinfParams{}.theta;  // the filter's own defaults, not a second copy
+  // theta per step inside the existence bound (robust_hinf_filter.hpp): a track's P grows while
+  // it coasts, and a fixed theta then leaves eq. 37 and falls back to the Kalman step.
+  double theta_fraction = 0.5;
   double alpha = RobustHinfParams{}.alpha;
   double eps = RobustHinfParams{}.eps;
   double s1 = 1.0;

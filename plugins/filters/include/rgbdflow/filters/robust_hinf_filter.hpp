@@ -28,6 +28,16 @@
 // (P^-1 - theta^2 L^T L > 0 and Pt^-1 - N^T N / a > 0 follow from the pairs above by Schur
 // complements; a numerical failure of their Cholesky is reported as kThetaBound / kAlphaBound.)
 //
+// theta per step (theta_fraction f in (0, 1)): the step uses
+//   theta_k = min(theta, f theta_max(P_k)),  theta_max(P) = 1 / sqrt(lambda_max(L P L^T)),
+// the largest theta for which eq. 37 holds. Then I/theta_k^2 - L P L^T >= (1/f^2 - 1) lambda_max I,
+// so eq. 37 holds with margin at every step, and the H-infinity term inflates P by at most
+// 1/(1 - f^2) along L: T = (P^-1 - theta_k^2 L^T L)^-1 <= P / (1 - f^2) in the direction of
+// lambda_max. Where theta is already inside (a converged track, small P) theta_k = theta: the
+// step is the one of a fixed theta. Where P has grown (coasting, a reset) theta_k shrinks
+// towards 0, the robust Kalman filter's limit, instead of the step falling back. f = 0: theta
+// is fixed (the paper's), and eq. 37 may fail (then the fallback below runs).
+//
 // Fallback when any condition fails at step k (reported in status(), counted in report()):
 //   - a non-finite or non-positive P is reset to S1 first;
 //   - the step's output is the Kalman one-step predictor on the nominal model with the robust
@@ -66,6 +76,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 
 #include <cstdint>
 #include <string>
@@ -77,6 +88,8 @@ struct RobustHinfParams {
   Eigen::MatrixXd M1, M2, N;       // uncertainty structure (n x p, m x p, q x n); M2 empty = zero
   Eigen::MatrixXd L;               // l x n; empty = identity (whole state)
   double theta = 0.5;              // H-infinity bound, > 0 (the tracking default; RobustHinfTuning takes it)
+  double theta_fraction = 0.0;     // theta_k = min(theta, f theta_max(P_k)), in [0, 1); 0 = theta fixed (the
+                                   // paper's recursion; tracking uses RobustHinfTuning's 0.5)
   double alpha = 0.1;              // the paper's alpha_k (constant), > 0
   double eps = 1e-8;               // >= 0
   Eigen::MatrixXd S1, S2;          // initial P and Pt (n x n, symmetric)
@@ -105,6 +118,8 @@ struct RobustHinfStatus {
   bool fallback = false;     // the output of this step came from the fallback
   bool pt_bounded = false;   // the Pt bound clamped Pt+ at this step
   bool measurement = false;  // a (finite) measurement was used
+  double theta = 0.0;        // the theta the step used (theta_k)
+  bool theta_lowered = false;  // theta_k < theta: theta_fraction kept eq. 37 inside its bound
   bool ok() const { return failed == 0; }
 };
 
@@ -117,12 +132,14 @@ struct RobustHinfReport {
   std::uint64_t last_failed_step = 0;
   std::uint32_t failed_any = 0;  // union of all failed bits
   std::uint64_t pt_bounded_steps = 0;
+  std::uint64_t theta_lowered_steps = 0;  // steps whose theta_k was below theta
+  double theta_min = 0.0;                 // the smallest theta_k used (0 before the first step)
 };
 
 class RobustHinfFilter {
  public:
   // Throws std::invalid_argument on inconsistent sizes, theta/alpha <= 0, eps < 0, a bound
-  // fraction outside [0, 1), a singular F or R22 not positive definite.
+  // fraction or theta_fraction outside [0, 1), a singular F or R22 not positive definite.
   explicit RobustHinfFilter(RobustHinfParams params);
 
   // One step with measurement y (size m): the state becomes the estimate of x_{k+1}.
@@ -162,7 +179,7 @@ class RobustHinfFilter {
   double pt_max_ = 0, pt_reset_max_ = 0;
 
   // Constant after construction.
-  Eigen::MatrixXd Finv_, FinvT_, R11_, R12_, R12T_, R22_, NtN_over_a_, LtL_theta2_, I_n_;
+  Eigen::MatrixXd Finv_, FinvT_, R11_, R12_, R12T_, R22_, NtN_over_a_, LtL_, I_n_;
 
   // State.
   Eigen::VectorXd x_;
@@ -173,9 +190,12 @@ class RobustHinfFilter {
 
   // Workspace.
   Eigen::MatrixXd Ptinv_, Rainv_, Ra_, R1inv_, R2_, F1_, H1_, Pinv_, T_, Rt_, A_, Gt_, Fh_, transition_;
-  Eigen::MatrixXd V_, P_next_, Pt_next_, nn1_, nn2_, qn1_, qn2_, qn3_, qq_, ln_, ll_, mn_, mm_, nm_;
+  Eigen::MatrixXd V_, P_next_, Pt_next_, nn1_, nn2_, qn1_, qn2_, qn3_, qq_, ln_, ll_, ll2_, mn_, mm_, nm_;
   Eigen::VectorXd x_next_, innov_, lambda_;
   Eigen::LLT<Eigen::MatrixXd> llt_pt_, llt_q_, llt_ra_, llt_p_, llt_l_, llt_t_, llt_rt_, llt_b_;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_l_;  // lambda_max(L P L^T), sized at construction
+  double theta_k_ = 0.0;
+  bool theta_lowered_ = false;
 };
 
 }  // namespace rgbdflow::filters
