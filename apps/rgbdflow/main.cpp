@@ -4,6 +4,7 @@
 // Exit codes: 0 ok, 2 bad input (graph, parameters, files), 3 a run failed.
 #include "commands.hpp"
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -29,6 +30,9 @@ int main(int argc, char** argv) {
   register_tool_commands(app, global);
   register_calibrate_rig_command(app, global);
   app.parse_complete_callback([&] {
+    // The log goes to stderr: stdout carries a command's output (`rgbdflow dot | dot -Tpng`,
+    // `plugins --json`).
+    spdlog::set_default_logger(spdlog::stderr_color_mt("rgbdflow"));
     spdlog::set_pattern("%^%l%$: %v");
     spdlog::set_level(global.verbose ? spdlog::level::debug : spdlog::level::warn);
   });

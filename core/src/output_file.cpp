@@ -92,7 +92,10 @@ void OutputFile::write(std::string_view s) {
     errno = 0;
     fail("the file is closed");
   }
-  if (std::fwrite(s.data(), 1, s.size(), file_) != s.size()) fail("write failed");
+  if (std::fwrite(s.data(), 1, s.size(), file_) != s.size()) {
+    torn_ = true;
+    fail("write failed");
+  }
 }
 
 void OutputFile::print(const char* format, ...) {
@@ -124,6 +127,11 @@ void OutputFile::close() {
   if (!file_) return;
   std::FILE* f = file_;
   file_ = nullptr;
+  if (torn_ || std::ferror(f)) {
+    std::fclose(f);
+    errno = 0;
+    fail("an earlier write failed, so the file is incomplete (not renamed)");
+  }
   if (std::fflush(f) != 0) {
     const int err = errno;
     std::fclose(f);

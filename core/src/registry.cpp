@@ -113,7 +113,14 @@ bool Registry::load_library(const fs::path& file) {
   std::vector<std::pair<StageInfo, StageFactory>> stages;
   std::set<std::string> own;
   for (const auto& s : manifest->stages) {
-    StageInfo info = s.info();
+    // A broken declaration (a rule naming an undeclared parameter, a port declared twice) throws
+    // here: that library is rejected, the rest of the registry works.
+    StageInfo info("", "");
+    try {
+      info = s.info();
+    } catch (const std::exception& e) {
+      return reject(fmt::format("a stage's declaration is broken: {}", e.what()));
+    }
     if (auto it = entries_.find(info.name); it != entries_.end())
       return reject(fmt::format("stage '{}' is defined twice: already by {}", info.name, it->second.origin));
     if (!own.insert(info.name).second)

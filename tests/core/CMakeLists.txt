@@ -9,6 +9,7 @@ endfunction()
 core_fixture_plugin(rgbdflow_fixture_a test.fixture_a)
 core_fixture_plugin(rgbdflow_fixture_dup test.fixture_a)
 core_fixture_plugin(rgbdflow_fixture_wrong_abi test.fixture_wrong_abi RGBDFLOW_PLUGIN_ABI_VERSION=999u)
+core_fixture_plugin(rgbdflow_fixture_broken test.fixture_broken FIXTURE_BROKEN_DECLARATION)
 add_library(rgbdflow_not_a_plugin MODULE fixtures/not_a_plugin.cpp)
 set_target_properties(rgbdflow_not_a_plugin PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${fixture_dir}")
 
@@ -23,4 +24,5 @@ rgbdflow_add_test(rgbdflow_core_tests
 target_include_directories(rgbdflow_core_tests PRIVATE "${PROJECT_SOURCE_DIR}/core/src")
 target_compile_definitions(rgbdflow_core_tests PRIVATE
   RGBDFLOW_TEST_FIXTURE_DIR="${fixture_dir}" RGBDFLOW_BUILD_PLUGIN_DIR="${RGBDFLOW_PLUGIN_BUILD_DIR}")
-add_dependencies(rgbdflow_core_tests rgbdflow_fixture_a rgbdflow_fixture_dup rgbdflow_fixture_wrong_abi rgbdflow_not_a_plugin)
+add_dependencies(rgbdflow_core_tests rgbdflow_fixture_a rgbdflow_fixture_dup rgbdflow_fixture_wrong_abi
+                 rgbdflow_fixture_broken rgbdflow_not_a_plugin)

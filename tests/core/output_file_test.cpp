@@ -4,6 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
+#include <csignal>
+
 #include <fstream>
 #include <sstream>
 
@@ -56,6 +60,30 @@ TEST(OutputFile, AFullDiskFailsWithTheFileNamed) {
   }
   OutputFile big(d / "t.csv");
   EXPECT_THROW(big.write(std::string(1 << 20, 'x')), std::runtime_error);  // past the buffer: at once
+}
+
+TEST(OutputFile, AStreamWhoseWriteFailedIsNeverRenamedEvenWhenTheDiskHasRoomAgain) {
+  // A file size limit (RLIMIT_FSIZE) stands for a disk that fills and then frees: writes past it
+  // fail with EFBIG, and once the limit is raised again the flush would succeed.
+  const fs::path d = temp_dir("output_file_torn");
+  rlimit old{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto previous = std::signal(SIGXFSZ, SIG_IGN);  // else the kernel kills the writer
+  OutputFile f(d / "t.csv", /*partial=*/true);
+  rlimit small = old;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  EXPECT_THROW(f.write(std::string(1 << 16, 'x')), std::runtime_error);
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &old), 0);
+  std::signal(SIGXFSZ, previous);
+  try {
+    f.close();
+    FAIL() << "close() renamed a stream whose write had failed";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("an earlier write failed"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(d / "t.csv"));
+  EXPECT_TRUE(fs::exists(d / "t.csv.partial"));
 }
 
 TEST(OutputFile, AFolderThatCannotBeCreatedIsAnError) {

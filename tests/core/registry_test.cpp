@@ -61,6 +61,20 @@ TEST(Registry, RejectsAWrongAbiVersion) {
   EXPECT_EQ(r.find("test.fixture_wrong_abi"), nullptr);
 }
 
+TEST(Registry, ALibraryWithABrokenDeclarationIsOneRejectionAndTheRestLoads) {
+  Registry r;
+  EXPECT_FALSE(r.load_library(kFixtures / "librgbdflow_fixture_broken.so"));
+  ASSERT_EQ(r.rejections().size(), 1u);
+  EXPECT_EQ(r.rejections()[0].reason,
+            "a stage's declaration is broken: stage test.fixture_broken: rule at '/x' names no declared parameter");
+  EXPECT_EQ(r.find("test.fixture_broken"), nullptr);
+  // The same folder's good library still loads, before and after it.
+  Registry all;
+  all.load_directory(kFixtures);
+  EXPECT_NE(all.find("test.fixture_a"), nullptr);
+  EXPECT_EQ(all.find("test.fixture_broken"), nullptr);
+}
+
 TEST(Registry, RejectsADuplicateStageNameNamingBothLibraries) {
   Registry r;
   r.load_directory(kFixtures);
@@ -74,7 +88,7 @@ TEST(Registry, RejectsADuplicateStageNameNamingBothLibraries) {
     }
   }
   EXPECT_TRUE(found);
-  EXPECT_EQ(r.rejections().size(), 3u);  // dup, not_a_plugin, wrong_abi
+  EXPECT_EQ(r.rejections().size(), 4u);  // broken, dup, not_a_plugin, wrong_abi
   EXPECT_EQ(r.find("test.fixture_a")->origin, a);
 }
 

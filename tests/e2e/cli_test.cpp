@@ -320,6 +320,20 @@ TEST_F(E2E, ValidateReportsEveryMistakeWithItsPointerAndExits2) {
   EXPECT_NE(r.output.find("problems"), std::string::npos);
 }
 
+TEST_F(E2E, WarningsGoToStderrSoThatDotsOutputStaysAGraph) {
+  // A plugin folder with a file that is no library: the registry warns, and `dot`'s stdout is
+  // still the graph alone (what `rgbdflow dot g.json | dot -Tpng` reads).
+  fs::create_directories(out_ / "plugins");
+  std::ofstream(out_ / "plugins" / "librgbdflow-junk.so") << "junk";
+  const std::string dir = (out_ / "plugins").string();
+  const Result stdout_only = shell("\"$RGBDFLOW\" --plugin-dir '" + dir + "' dot graphs/five_kinect.json 2>/dev/null");
+  EXPECT_EQ(stdout_only.code, 0) << stdout_only.output;
+  EXPECT_EQ(stdout_only.output.rfind("digraph rgbdflow {", 0), 0u) << stdout_only.output.substr(0, 300);
+  EXPECT_EQ(stdout_only.output.find("warning"), std::string::npos);
+  const Result stderr_only = shell("\"$RGBDFLOW\" --plugin-dir '" + dir + "' dot graphs/five_kinect.json >/dev/null");
+  EXPECT_NE(stderr_only.output.find("librgbdflow-junk.so rejected"), std::string::npos) << stderr_only.output;
+}
+
 TEST_F(E2E, ValidateReportsABrokenCrossParameterRuleWithItsPointer) {
   // min_depth < max_depth spans two parameters: declared with depth.pipeline, checked by validate.
   fs::create_directories(out_);
@@ -349,6 +363,20 @@ TEST_F(E2E, ValidateReportsABrokenCrossParameterRuleWithItsPointer) {
                           "max_depth = 4.5 m"),
             std::string::npos)
       << t.output;
+}
+
+TEST_F(E2E, ValidateRefusesMarkerRangesThatRunWouldRefuse) {
+  // markers.detect's cross-parameter rules, with where the value came from, at validate (not at run).
+  const Result s = rgbdflow(
+      "validate graphs/five_kinect.json --set 'markers_${camera}.s_min=200' --set 'markers_${camera}.s_max=100'");
+  EXPECT_EQ(s.code, 2) << s.output;
+  EXPECT_NE(s.output.find("s_max = 100. Violated constraint: s_min <= s_max and v_min <= v_max (stage markers.detect"),
+            std::string::npos)
+      << s.output;
+  const Result a = rgbdflow(
+      "validate graphs/five_kinect.json --set 'markers_${camera}.min_area=500' --set 'markers_${camera}.max_area=100'");
+  EXPECT_EQ(a.code, 2) << a.output;
+  EXPECT_NE(a.output.find("max_area = 100. Violated constraint: min_area <= max_area"), std::string::npos) << a.output;
 }
 
 TEST_F(E2E, SigtermStopsARunLikeCtrlCWithCompleteOutputs) {

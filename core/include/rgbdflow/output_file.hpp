@@ -22,7 +22,8 @@ RGBDFLOW_API void write_file_atomically(const std::filesystem::path& target, std
 // are checked, and a failure throws std::runtime_error "cannot write FILE: REASON" (e.g. "No
 // space left on device"), which fails the run with the file named. With `partial`, the data
 // goes to FILE.partial, renamed to FILE by close(): a run that crashed or failed leaves no file
-// that looks complete.
+// that looks complete. Once a write has failed the stream is torn: close() throws and never
+// renames it, even when the disk has room again by then (the .partial file stays for inspection).
 class RGBDFLOW_API OutputFile {
  public:
   explicit OutputFile(std::filesystem::path path, bool partial = false);
@@ -32,7 +33,7 @@ class RGBDFLOW_API OutputFile {
 
   void write(std::string_view s);
   void print(const char* format, ...) __attribute__((format(printf, 2, 3)));
-  void close();  // flush, close (and rename); throws on failure; a no-op once closed
+  void close();  // flush, close (and rename); throws on failure or after a failed write; a no-op once closed
   bool is_open() const { return file_ != nullptr; }
   const std::filesystem::path& path() const { return path_; }
 
@@ -40,6 +41,7 @@ class RGBDFLOW_API OutputFile {
   [[noreturn]] void fail(const char* what) const;
   std::filesystem::path path_, writing_;
   std::FILE* file_ = nullptr;
+  bool torn_ = false;  // a write failed: the contents are incomplete
 };
 
 }  // namespace rgbdflow

@@ -20,8 +20,9 @@
 
 namespace rgbdflow {
 
-// Bump when Stage, StageIO, StageInfo, StageContext or a message type changes layout.
-inline constexpr std::uint32_t kAbiVersion = 4;
+// Bump when Stage, StageIO, StageInfo, StageContext, a message type or another class that
+// plugins embed (OutputFile) changes layout.
+inline constexpr std::uint32_t kAbiVersion = 5;
 
 using StageFactory = std::function<std::unique_ptr<Stage>()>;
 

@@ -102,6 +102,7 @@ void declare_detector_params(StageSpec<O>& s) {
          [](const D& o) { return o.range.s_min <= o.range.s_max && o.range.v_min <= o.range.v_max; });
   s.rule("/size_ratio_max", "size_ratio_min <= size_ratio_max",
          [](const D& o) { return o.size_ratio_min <= o.size_ratio_max; });
+  s.rule("/max_area", "min_area <= max_area", [](const D& o) { return o.filter.min_area <= o.filter.max_area; });
 }
 
 // A detection as the pose measured this tick: valid with the pose and the markers used when the
