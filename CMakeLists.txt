@@ -126,6 +126,11 @@ if(RGBDFLOW_HAVE_CUDA)
   rgbdflow_add_component(cuda)
 endif()
 rgbdflow_add_component(apps)
+# What the main job needs and nothing else (scripts/demo.sh builds only this): the CLI and every
+# shipped plugin, without the test suites and benchmarks.
+get_property(rgbdflow_shipped_plugins GLOBAL PROPERTY RGBDFLOW_SHIPPED_PLUGINS)
+add_custom_target(rgbdflow_runtime)
+add_dependencies(rgbdflow_runtime rgbdflow ${rgbdflow_shipped_plugins})
 if(RGBDFLOW_BUILD_TESTS)
   rgbdflow_add_component(tests)
 endif()

@@ -33,6 +33,8 @@ function(rgbdflow_add_plugin name)
     endif()
     if(NOT A_NO_INSTALL)
       install(TARGETS ${name} LIBRARY DESTINATION "${RGBDFLOW_PLUGIN_INSTALL_DIR}")
+      # The shipped plugins, for the rgbdflow_runtime target (the CLI and every plugin it loads).
+      set_property(GLOBAL APPEND PROPERTY RGBDFLOW_SHIPPED_PLUGINS ${name})
     endif()
   endif()
 endfunction()

@@ -51,6 +51,13 @@ build_project() {
     log "configuring in $BUILD_DIR"
     cmake -S "$RGBDFLOW_ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@"
   fi
-  log "building (${JOBS} jobs)"
-  cmake --build "$BUILD_DIR" -j "$JOBS"
+  # BUILD_TARGET: one target instead of everything (scripts/demo.sh: rgbdflow_runtime, the CLI and
+  # the plugins, without the test suites and benchmarks).
+  if [ -n "${BUILD_TARGET:-}" ]; then
+    log "building $BUILD_TARGET (${JOBS} jobs)"
+    cmake --build "$BUILD_DIR" -j "$JOBS" --target "$BUILD_TARGET"
+  else
+    log "building (${JOBS} jobs)"
+    cmake --build "$BUILD_DIR" -j "$JOBS"
+  fi
 }

@@ -5,7 +5,8 @@
 # Extra arguments go to `rgbdflow run`, e.g. scripts/demo.sh --frames 300.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ensure_packages
-build_project
+# Only what the main job runs: the first result comes before the test suites are built.
+BUILD_TARGET=rgbdflow_runtime build_project
 cd "$RGBDFLOW_ROOT"
 log "running graphs/five_kinect.json -> out/"
 "$BUILD_DIR/apps/rgbdflow" run graphs/five_kinect.json --out out "$@"
