@@ -114,6 +114,9 @@ std::string format_value(const json& v) {
 struct Loader {
   std::vector<Problem> problems;
   std::vector<fs::path> stack;  // extends chain, for cycle detection
+  // Each level of "extends" is one recursion of load(): a bound keeps a generated chain of
+  // thousands of files from overflowing the stack (SIGSEGV); real graphs use one or two levels.
+  static constexpr std::size_t kMaxExtendsDepth = 64;
 
   void problem(const std::string& file, const std::string& pointer, std::string message) {
     problems.push_back({file, pointer, std::move(message)});
@@ -310,6 +313,9 @@ struct Loader {
         const fs::path parent = dir / j["extends"].get<std::string>();
         if (!fs::exists(parent))
           problem(label, "/extends", fmt::format("file not found: {}", parent.lexically_normal().string()));
+        else if (stack.size() >= kMaxExtendsDepth)
+          problem(label, "/extends",
+                  fmt::format("an \"extends\" chain deeper than {} files (a generated chain?)", kMaxExtendsDepth));
         else
           load(doc, parent, false);
       }

@@ -78,7 +78,15 @@ OutputFile::OutputFile(fs::path path, bool partial) : path_(std::move(path)), wr
 }
 
 OutputFile::~OutputFile() {
-  if (file_) std::fclose(file_);
+  if (!file_) return;
+  // Never written (a run refused before its first tick, exit 2): an empty .partial file tells
+  // nothing, so it goes. One with data stays, recognisably incomplete.
+  const bool empty = std::ftell(file_) == 0;
+  std::fclose(file_);
+  if (empty && writing_ != path_) {
+    std::error_code ec;
+    fs::remove(writing_, ec);
+  }
 }
 
 void OutputFile::fail(const char* what) const {

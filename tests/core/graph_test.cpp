@@ -296,6 +296,20 @@ TEST_F(GraphTest, MissingExtendsFile) {
   EXPECT_THAT(p, ElementsAre(file("g.json") + ": /extends: file not found: " + dir_.path().string() + "/base.json"));
 }
 
+TEST_F(GraphTest, AnExtendsChainOf15000FilesIsOneProblemNotACrash) {
+  // g0 extends g1 extends ... g14999: each level is one recursion of the loader. Bounded at 64.
+  for (int i = 0; i < 15000; ++i)
+    dir_.write("g" + std::to_string(i) + ".json", R"({"extends": "g)" + std::to_string(i + 1) + R"(.json"})");
+  dir_.write("g15000.json", kChain);
+  const auto p = problems_of([&] { load_graph(dir_.path() / "g0.json", {}, registry_); });
+  EXPECT_THAT(p, ElementsAre(file("g63.json") +
+                             ": /extends: an \"extends\" chain deeper than 64 files (a generated chain?)"));
+  // 64 files are fine: h extends g2 ... g63 extends g64, the graph itself.
+  dir_.write("g64.json", kChain);
+  dir_.write("h.json", R"({"extends": "g2.json"})");
+  EXPECT_NO_THROW(load_graph(dir_.path() / "h.json", {}, registry_));
+}
+
 TEST_F(GraphTest, UnknownNodeInEdge) {
   const auto p =
       problems("g.json", R"({"nodes": [{"id": "src", "stage": "test.source"}, {"id": "sink", "stage": "test.sink"}],

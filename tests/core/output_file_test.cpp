@@ -86,6 +86,19 @@ TEST(OutputFile, AStreamWhoseWriteFailedIsNeverRenamedEvenWhenTheDiskHasRoomAgai
   EXPECT_TRUE(fs::exists(d / "t.csv.partial"));
 }
 
+TEST(OutputFile, AnUnclosedPartialFileStaysUnlessNothingWasWritten) {
+  const fs::path d = temp_dir("output_file_unclosed");
+  { OutputFile f(d / "empty.csv", /*partial=*/true); }  // a run refused before its first tick
+  EXPECT_FALSE(fs::exists(d / "empty.csv.partial"));
+  EXPECT_FALSE(fs::exists(d / "empty.csv"));
+  {
+    OutputFile f(d / "begun.csv", /*partial=*/true);
+    f.write("x,y\n");
+  }  // a run that failed mid-way: the data stays, under the .partial name
+  EXPECT_EQ(read(d / "begun.csv.partial"), "x,y\n");
+  EXPECT_FALSE(fs::exists(d / "begun.csv"));
+}
+
 TEST(OutputFile, AFolderThatCannotBeCreatedIsAnError) {
   EXPECT_THROW(OutputFile("/proc/no/such/file.csv"), std::runtime_error);
   const fs::path d = temp_dir("output_file_closed");

@@ -27,7 +27,7 @@ RGBDFLOW_API void write_file_atomically(const std::filesystem::path& target, std
 class RGBDFLOW_API OutputFile {
  public:
   explicit OutputFile(std::filesystem::path path, bool partial = false);
-  ~OutputFile();  // closes without throwing; a partial file keeps its .partial name
+  ~OutputFile();  // closes without throwing; a partial file keeps its .partial name (removed if empty)
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
 
