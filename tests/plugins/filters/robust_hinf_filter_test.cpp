@@ -91,6 +91,26 @@ struct Reference {
   Eigen::Matrix<double, n, 1> x;
   Eigen::Matrix<double, n, m> G;
 
+  // The filter's parameters, its initial P, Pt and a zero state.
+  static Reference from(const RobustHinfParams& r) {
+    Reference ref;
+    ref.F = r.F;
+    ref.Q = r.Q;
+    ref.H = r.H;
+    ref.R = r.R;
+    ref.M1 = r.M1;
+    ref.M2 = r.M2;
+    ref.N = r.N;
+    ref.L = r.L;
+    ref.theta = r.theta;
+    ref.a = r.alpha;
+    ref.eps = r.eps;
+    ref.P = r.S1;
+    ref.Pt = r.S2;
+    ref.x.setZero();
+    return ref;
+  }
+
   void step(const Eigen::Matrix<double, m, 1>* y) {
     const Mnn I = Mnn::Identity();
     const Mnn R11 = Q + a * M1 * M1.transpose();
@@ -128,21 +148,7 @@ double rel_diff(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 
 TEST(RobustHinfFilter, MatchesSecondFormulationOnDcMotor) {
   const RobustHinfParams p = dc_motor();
-  Reference<2, 1, 2, 2> ref;
-  ref.F = p.F;
-  ref.Q = p.Q;
-  ref.H = p.H;
-  ref.R = p.R;
-  ref.M1 = p.M1;
-  ref.M2 = p.M2;
-  ref.N = p.N;
-  ref.L = p.L;
-  ref.theta = p.theta;
-  ref.a = p.alpha;
-  ref.eps = p.eps;
-  ref.P = p.S1;
-  ref.Pt = p.S2;
-  ref.x.setZero();
+  auto ref = Reference<2, 1, 2, 2>::from(p);
   RobustHinfFilter f(p);
   std::mt19937 rng(7);
   std::normal_distribution<double> noise(0.0, 1.0);
@@ -189,21 +195,7 @@ TEST(RobustHinfFilter, MatchesSecondFormulationOnRandom3State2Measurement) {
   p.x0 = Eigen::VectorXd::Zero(3);
   p.pt_bound_fraction = 0;
 
-  Reference<3, 2, 2, 2> ref;
-  ref.F = p.F;
-  ref.Q = p.Q;
-  ref.H = p.H;
-  ref.R = p.R;
-  ref.M1 = p.M1;
-  ref.M2 = p.M2;
-  ref.N = p.N;
-  ref.L = p.L;
-  ref.theta = p.theta;
-  ref.a = p.alpha;
-  ref.eps = p.eps;
-  ref.P = p.S1;
-  ref.Pt = p.S2;
-  ref.x.setZero();
+  auto ref = Reference<3, 2, 2, 2>::from(p);
   RobustHinfFilter f(p);
   Eigen::Vector3d truth(1, -1, 0.5);
   double worst = 0;
@@ -341,20 +333,7 @@ TEST(RobustHinfFilter, ThetaPerStepStaysInsideTheExistenceBound) {
   RobustHinfParams p = dc_motor();
   p.L = 0.1 * Eigen::MatrixXd::Identity(2, 2);
   p.theta_fraction = 0.5;
-  Reference<2, 1, 2, 2> ref;
-  ref.F = p.F;
-  ref.Q = p.Q;
-  ref.H = p.H;
-  ref.R = p.R;
-  ref.M1 = p.M1;
-  ref.M2 = p.M2;
-  ref.N = p.N;
-  ref.L = p.L;
-  ref.a = p.alpha;
-  ref.eps = p.eps;
-  ref.P = p.S1;
-  ref.Pt = p.S2;
-  ref.x.setZero();
+  auto ref = Reference<2, 1, 2, 2>::from(p);
   RobustHinfFilter f(p);
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0.0, 1.0);
