@@ -205,6 +205,11 @@ CameraSpec read_camera(JsonFields f) {
     auto s = f.object("simulation");
     if (s.has("true_camera_to_world")) c.sim.true_camera_to_world = read_transform(s.object("true_camera_to_world"));
     c.sim.depth_bias = s.numbers("depth_bias", {0.0});
+    // The simulator's bias polynomial has at most 4 coefficients (b0 + b1 z + b2 z^2 + b3 z^3):
+    // refused here, so that validate says what run would.
+    if (c.sim.depth_bias.size() > 4)
+      s.problem("/depth_bias", fmt::format("has {} coefficients. Expected at most 4 (b0 .. b3 of sum b_i z^i)",
+                                           c.sim.depth_bias.size()));
     c.sim.disparity_noise_px = s.non_negative("disparity_noise_px", c.sim.disparity_noise_px);
     c.sim.lateral_noise_px = s.non_negative("lateral_noise_px", c.sim.lateral_noise_px);
     c.sim.interference_rate = s.number_in("interference_rate", c.sim.interference_rate, 0.0, 1.0);

@@ -44,7 +44,7 @@ TEST(Rig, ProblemsAreReportedWithPointers) {
   const json doc = json::parse(R"({"cameras": [
     {"id": "k0", "ir": {"fx": -1, "fy": 580, "cx": 320, "cy": 240}, "camera_to_world": {"R": [[1,0],[0,1]], "T": [0,0,0]}},
     {"id": "k0", "ir": {"fx": 580, "fy": 580, "cx": 320}, "camera_to_world": {"R": [[2,0,0],[0,1,0],[0,0,1]], "T": [0,0,0]},
-     "simulation": {"interference_rate": 1.5}}]})");
+     "simulation": {"interference_rate": 1.5, "depth_bias": [0, 0, 0, 0, 1e-4]}}]})");
   const auto p = testing::problems_of([&] { parse_rig(doc, "rig.json"); });
   EXPECT_THAT(
       p, ::testing::ElementsAre(
@@ -52,6 +52,8 @@ TEST(Rig, ProblemsAreReportedWithPointers) {
              "rig.json: /cameras/0/camera_to_world/R: expected a 3x3 matrix (3 rows of 3 numbers), got [[1,0],[0,1]]",
              "rig.json: /cameras/1/ir: missing required field 'cy'",
              "rig.json: /cameras/1/camera_to_world/R: is not a rotation matrix (R R^T != I)",
+             "rig.json: /cameras/1/simulation/depth_bias: has 5 coefficients. Expected at most 4 (b0 .. b3 of sum "
+             "b_i z^i)",
              "rig.json: /cameras/1/simulation/interference_rate = 1.5. Expected a number in [0, 1]",
              "rig.json: /cameras/1/id: duplicate camera id 'k0' (also /cameras/0)"));
 }
