@@ -115,6 +115,12 @@ async function main() {
   check(m.op === "status" && m.level === 2, JSON.stringify(m));
   m = await within(c.next(), 10000, "parameter values");
   check(m.op === "parameterValues" && m.id === "p" && m.parameters[0].value === 5, JSON.stringify(m));
+  // A rate so low that 1e9 / image_fps overflows an int64 interval: refused, the rate kept.
+  c.ws.send(JSON.stringify({op: "setParameters", parameters: [{name: "image_fps", value: 1e-12}], id: "q"}));
+  m = await within(c.next(), 10000, "too low a rate");
+  check(m.op === "status" && m.level === 2 && /image_fps must be a number in \[0.0166/.test(m.message), JSON.stringify(m));
+  m = await within(c.next(), 10000, "parameter values after a too low rate");
+  check(m.op === "parameterValues" && m.id === "q" && m.parameters[0].value === 5, JSON.stringify(m));
   c.ws.send(JSON.stringify({op: "subscribe", subscriptions: [{id: 7, channelId: c.channels.get("/fused")}]}));
   c.ws.send(JSON.stringify({op: "subscribe", subscriptions: [{id: 7, channelId: c.channels.get("/stats")}]}));
   m = await within(c.next(), 10000, "reused subscription id");

@@ -13,6 +13,7 @@
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdio>
@@ -108,6 +109,9 @@ struct FoxgloveServer::Impl {
 
 namespace {
 
+// The slowest image rate a client may ask for (setParameters image_fps), frames/s.
+constexpr double kMinImageFps = 1.0 / 60.0;
+
 class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
   WsSession(tcp::socket socket, FoxgloveServer::Impl& server, std::uint64_t id)
@@ -194,7 +198,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
  private:
   std::chrono::nanoseconds interval() const {
-    return std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / image_fps_));
+    return std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / std::max(image_fps_, kMinImageFps)));
   }
 
   void on_accept(beast::error_code ec) {
@@ -336,10 +340,12 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
           status(2, fmt::format("setParameters: unknown parameter '{}' (this server has image_fps)", name));
           continue;
         }
+        // At least one frame a minute: 1e9 / image_fps must stay a sane int64 interval (1e-12
+        // overflowed it, and the rate limit was gone).
         const double max = server_.options.max_image_fps;
-        if (!p.contains("value") || !p["value"].is_number() || !(p["value"].get<double>() > 0) ||
+        if (!p.contains("value") || !p["value"].is_number() || !(p["value"].get<double>() >= kMinImageFps) ||
             p["value"].get<double>() > max) {
-          status(2, fmt::format("setParameters: image_fps must be a number in (0, {}]", max));
+          status(2, fmt::format("setParameters: image_fps must be a number in [{}, {}]", kMinImageFps, max));
           continue;
         }
         image_fps_ = p["value"].get<double>();
