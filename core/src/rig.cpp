@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <fstream>
 #include <iterator>
 #include <tuple>
@@ -169,8 +170,9 @@ CameraSpec read_camera(JsonFields f) {
   c.depth_registered = f.boolean("depth_registered", false);
   c.depth_scale = f.non_negative("depth_scale", 0.0);  // 0: raw disparity; > 0: units per metre
   if (f.has("working_range")) {
-    const auto r = f.numbers("working_range", {-1.0});  // {-1}: numbers() reported the problem
-    if (r == std::vector<double>{-1.0}) {
+    // numbers() returns the default {NaN} (no JSON number) after reporting a value of the wrong type.
+    const auto r = f.numbers("working_range", {std::numeric_limits<double>::quiet_NaN()});
+    if (r.size() == 1 && std::isnan(r[0])) {
     } else if (r.size() != 2 || !(r[0] > 0.0) || !(r[0] < r[1]) || !(r[1] <= 20.0)) {
       std::string v;
       for (const double x : r) v += (v.empty() ? "" : ", ") + fmt::format("{}", x);

@@ -180,6 +180,11 @@ TEST(Rig, AWorkingRangeIsTwoIncreasingDepths) {
   json bad = doc;
   bad["cameras"][0]["working_range"] = {0.9, 0.5};
   bad["cameras"][1]["working_range"] = "0.5-4.5";
+  json one = doc;
+  one["cameras"][0]["working_range"] = {-1.0};  // one number, not two
+  EXPECT_THAT(testing::problems_of([&] { parse_rig(one, "rig.json"); }),
+              ::testing::ElementsAre("rig.json: /cameras/0/working_range = [-1]. Expected [min, max] in metres with 0 "
+                                     "< min < max <= 20"));
   const auto p = testing::problems_of([&] { parse_rig(bad, "rig.json"); });
   EXPECT_THAT(p, ::testing::ElementsAre(
                      "rig.json: /cameras/0/working_range = [0.9, 0.5]. Expected [min, max] in metres with 0 < min < "

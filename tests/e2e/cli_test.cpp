@@ -354,6 +354,10 @@ TEST_F(E2E, ValidateReportsABrokenCrossParameterRuleWithItsPointer) {
       rgbdflow("validate graphs/five_kinect.json --set 'depth_${camera}.min_depth=4.8' --set 'depth_${camera}.max_depth=4'");
   EXPECT_EQ(s.code, 2) << s.output;
   EXPECT_NE(s.output.find("Violated constraint: min_depth < max_depth"), std::string::npos) << s.output;
+  // With validity off the bounds are not applied, and the rule does not hold them (as before).
+  const Result off = rgbdflow("validate graphs/five_kinect.json --set 'depth_${camera}.validity=false' --set "
+                              "'depth_${camera}.min_depth=4.8' --set 'depth_${camera}.max_depth=4'");
+  EXPECT_EQ(off.code, 0) << off.output;
   // One bound against the other's default (the rig camera's working range, else 4.5 m) is known
   // only with the camera: the run refuses it before the first frame, naming the node.
   const Result t = rgbdflow("run graphs/five_kinect.json --frames 2 --out '" + (out_ / "crossed").string() +

@@ -89,8 +89,10 @@ struct DepthBounds {
   std::optional<double> min_depth, max_depth;
 };
 
-template <typename O, typename... Path>
-void declare_depth_bounds(StageSpec<O>& s, Path... path) {
+// validity_of(options): whether the stage applies the bounds (the rule holds only then, as
+// resolve_depth_bounds checks); path leads to the DepthBounds.
+template <typename O, typename Validity, typename... Path>
+void declare_depth_bounds(StageSpec<O>& s, Validity validity_of, Path... path) {
   s.param("min_depth", path..., &DepthBounds::min_depth)
       .exclusive_minimum(0)
       .describe("lowest valid measured depth, m (default: the rig camera's working_range, else 0.8)");
@@ -101,7 +103,7 @@ void declare_depth_bounds(StageSpec<O>& s, Path... path) {
   // camera's working range is checked when the stage is configured (resolve_depth_bounds).
   s.rule("/min_depth", "min_depth < max_depth", [=](const O& o) {
     const DepthBounds& b = at_path(o, path...);
-    return !b.min_depth || !b.max_depth || *b.min_depth < *b.max_depth;
+    return !validity_of(o) || !b.min_depth || !b.max_depth || *b.min_depth < *b.max_depth;
   });
 }
 

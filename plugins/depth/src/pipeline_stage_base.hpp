@@ -35,7 +35,7 @@ struct PipelineStageOptions : DepthPipelineOptions {
 inline void declare_depth_chain_params(StageSpec<PipelineStageOptions>& s) {
   using O = PipelineStageOptions;
   s.param("validity", &O::lut, &DepthLutOptions::validity).describe("drop depths outside [min_depth, max_depth]");
-  stage::declare_depth_bounds(s, &O::bounds);
+  stage::declare_depth_bounds(s, [](const O& o) { return o.lut.validity; }, &O::bounds);
   s.param("correction", &O::lut, &DepthLutOptions::correction)
       .describe("apply the rig camera's depth correction polynomial");
   s.param("temporal_filter", &O::temporal_filter).describe("per-pixel temporal Kalman filter");

@@ -25,7 +25,8 @@ class ValidityStage final : public StageOf<stage::DepthBounds> {
     s.stage("depth.validity", "zero depths outside [min_depth, max_depth] (the sensor's working range)");
     s.input(in_, "depth", "measured depth, m");
     s.output(out_, "depth", "depth inside the range, 0 elsewhere");
-    stage::declare_depth_bounds(s);  // and the rule min_depth < max_depth
+    // The bounds and the rule min_depth < max_depth; this stage always applies them.
+    stage::declare_depth_bounds(s, [](const stage::DepthBounds&) { return true; });
     s.stateful();                    // serial: owns an image pool
     s.needs_camera();  // the rig camera's intrinsics and depth model
   }
