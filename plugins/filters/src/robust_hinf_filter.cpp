@@ -247,7 +247,7 @@ std::uint32_t RobustHinfFilter::robust_step(const Eigen::VectorXd* y) {
 
   // P side: P > 0, theta_k (theta_fraction), I/theta_k^2 - L P L^T > 0 (eq. 37), T (eq. 36).
   double theta = p_.theta;
-  theta_lowered_ = false;
+  status_.theta_lowered = false;
   if (p_finite) {
     llt_p_.compute(P_);
     if (llt_p_.info() != Eigen::Success) failed |= kPPositive;
@@ -264,7 +264,7 @@ std::uint32_t RobustHinfFilter::robust_step(const Eigen::VectorXd* y) {
         const double lambda_max = eig_l_.eigenvalues().maxCoeff();
         if (eig_l_.info() == Eigen::Success && lambda_max > 0.0 && std::isfinite(lambda_max)) {
           theta = std::min(theta, f / std::sqrt(lambda_max));
-          theta_lowered_ = theta < p_.theta;
+          status_.theta_lowered = theta < p_.theta;
         }
       }
     }
@@ -272,7 +272,7 @@ std::uint32_t RobustHinfFilter::robust_step(const Eigen::VectorXd* y) {
     llt_l_.compute(ll_);
     if (llt_l_.info() != Eigen::Success) failed |= kThetaBound;
   }
-  theta_k_ = theta;
+  status_.theta = theta;
   if ((failed & (kPPositive | kThetaBound)) == 0) {
     Pinv_ = I_n_;
     llt_p_.solveInPlace(Pinv_);
@@ -448,11 +448,9 @@ void RobustHinfFilter::finish(std::uint32_t failed, bool fallback, bool measured
   status_.fallback = fallback;
   status_.pt_bounded = pt_clamped_;
   status_.measurement = measured;
-  status_.theta = theta_k_;
-  status_.theta_lowered = theta_lowered_;
   if (pt_clamped_) ++report_.pt_bounded_steps;
-  if (theta_lowered_) ++report_.theta_lowered_steps;
-  if (report_.steps == 1 || theta_k_ < report_.theta_min) report_.theta_min = theta_k_;
+  if (status_.theta_lowered) ++report_.theta_lowered_steps;
+  if (report_.steps == 1 || status_.theta < report_.theta_min) report_.theta_min = status_.theta;
   if (failed != 0) {
     ++report_.failed_steps;
     if (report_.first_failed_step == 0) {

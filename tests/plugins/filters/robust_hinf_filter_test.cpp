@@ -352,7 +352,9 @@ TEST(RobustHinfFilter, ThetaPerStepStaysInsideTheExistenceBound) {
     ASSERT_NEAR(s.theta, ref.theta, 1e-9 * ref.theta) << "step " << k;
     EXPECT_EQ(s.theta_lowered, ref.theta < p.theta) << "step " << k;
     lowered += s.theta_lowered ? 1 : 0;
-    if (k == 1) EXPECT_NEAR(s.theta, 0.05, 1e-15);
+    if (k == 1) {
+      EXPECT_NEAR(s.theta, 0.05, 1e-15);
+    }
     ASSERT_LT(rel_diff(f.gain(), ref.G), 1e-9) << "step " << k;
     ASSERT_LT(rel_diff(f.covariance(), ref.P), 1e-9) << "step " << k;
     ASSERT_LT(rel_diff(f.state(), ref.x), 1e-9) << "step " << k;

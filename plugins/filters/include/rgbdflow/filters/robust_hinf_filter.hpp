@@ -194,8 +194,6 @@ class RobustHinfFilter {
   Eigen::VectorXd x_next_, innov_, lambda_;
   Eigen::LLT<Eigen::MatrixXd> llt_pt_, llt_q_, llt_ra_, llt_p_, llt_l_, llt_t_, llt_rt_, llt_b_;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_l_;  // lambda_max(L P L^T), sized at construction
-  double theta_k_ = 0.0;
-  bool theta_lowered_ = false;
 };
 
 }  // namespace rgbdflow::filters
