@@ -233,27 +233,26 @@ TEST_F(RealData, TheGraphWithEveryDefaultIsAsGoodAsTheObviousPipelineWithTheSame
     EXPECT_LT((ours[i].world - obvious[i].world).norm(), 0.03) << "frame " << i;
 }
 
-TEST_F(RealData, OtherObjectsOfTheDeskAreFoundAtLeastAsWellAsByTheObviousPipeline) {
+TEST_F(RealData, AnotherObjectOfTheDeskIsFoundAtLeastAsWellAsByTheObviousPipeline) {
   // Another static object, partly hidden by the monitor's foot as the camera moves
   // (docs/results.md): the blue dispenser. The obvious pipeline's median depth is the monitor
   // stand's on three frames; the foreground depth is not fooled.
-  for (const Colour& c : {Colour{"blue dispenser", 115, 125, 120, 60}}) {
-    const auto ours = run("graphs/tum_dispenser.json", "other", c.sets("blob"));
-    const auto obvious = obvious_pipeline(c, gt_);
-    ASSERT_EQ(ours.size(), 50u) << c.name;
-    std::vector<Sighting> a, b;
-    for (std::size_t i = 0; i < ours.size(); ++i) {
-      EXPECT_EQ(ours[i].valid, obvious[i].valid) << c.name << ", frame " << i;
-      if (ours[i].valid) a.push_back(ours[i]);
-      if (obvious[i].valid) b.push_back(obvious[i]);
-    }
-    ASSERT_EQ(a.size(), 50u) << c.name;
-    const Spread sa = spread(a), sb = spread(b);
-    std::cout << c.name << ": markers.detect " << sa.rms * 1e3 << " mm (worst " << sa.worst_from_median * 1e3
-              << "), obvious pipeline " << sb.rms * 1e3 << " mm (worst " << sb.worst_from_median * 1e3 << ")\n";
-    EXPECT_LE(sa.rms, sb.rms + 0.0002) << c.name;
-    EXPECT_LE(sa.worst_from_median, 0.025) << c.name;
+  const Colour c{"blue dispenser", 115, 125, 120, 60};
+  const auto ours = run("graphs/tum_dispenser.json", "other", c.sets("blob"));
+  const auto obvious = obvious_pipeline(c, gt_);
+  ASSERT_EQ(ours.size(), 50u) << c.name;
+  std::vector<Sighting> a, b;
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    EXPECT_EQ(ours[i].valid, obvious[i].valid) << c.name << ", frame " << i;
+    if (ours[i].valid) a.push_back(ours[i]);
+    if (obvious[i].valid) b.push_back(obvious[i]);
   }
+  ASSERT_EQ(a.size(), 50u) << c.name;
+  const Spread sa = spread(a), sb = spread(b);
+  std::cout << c.name << ": markers.detect " << sa.rms * 1e3 << " mm (worst " << sa.worst_from_median * 1e3
+            << "), obvious pipeline " << sb.rms * 1e3 << " mm (worst " << sb.worst_from_median * 1e3 << ")\n";
+  EXPECT_LE(sa.rms, sb.rms + 0.0002) << c.name;
+  EXPECT_LE(sa.worst_from_median, 0.025) << c.name;
 }
 
 TEST_F(RealData, OneCameraGraphWrittenPerCameraAndAsSingleNodesGivesTheSamePoses) {
